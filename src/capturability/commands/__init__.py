@@ -1,0 +1,1 @@
+"""Subcommands of the ``capturability`` command-line tool, one module each."""

@@ -1,0 +1,267 @@
+r"""Linear inverted pendulum and instantaneous capture point (ICP) dynamics, Sec. 5.1–7.4.
+
+All functions are vectorized: positions and velocities are ``(..., 2)`` arrays in the
+horizontal plane and broadcast against each other; times are ``(...)`` arrays. Physical
+(SI) units throughout; the dimensionless forms of the paper follow by setting
+``omega0 = 1`` and measuring lengths in units of :math:`z_0` (see :mod:`capturability.units`).
+
+The central identity (eq. 12, 21, 35) is
+
+.. math:: \dot{\mathbf r}_{ic} = \omega_0 (\mathbf r_{ic} - \mathbf r_{CMP}),
+
+so that for a constant CMP (CoP, ankle) the ICP moves on a straight line away from it
+(Theorem 1) and :math:`\mathbf r_{ic}(t) = (\mathbf r_{ic}(0) - \mathbf r_{CMP}) e^{\omega_0 t}
++ \mathbf r_{CMP}` (eq. 13, 22, 36).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from . import _validate as v
+from .errors import InvalidParameterError, ShapeError
+
+__all__ = [
+    "com_evolution",
+    "equivalent_constant_cop",
+    "equivalent_constant_cop_sampled",
+    "icp_evolution",
+    "instantaneous_capture_point",
+    "lunge_duration_max",
+    "lunge_effect",
+    "lunge_cmp_offset",
+    "lunge_remaining_effect",
+    "orbital_energy",
+]
+
+
+def _omega(omega0: Any) -> float:
+    return v.scalar("omega0", omega0, unit="1/s", positive=True)
+
+
+def instantaneous_capture_point(com: Any, com_velocity: Any, omega0: Any) -> np.ndarray:
+    r"""Instantaneous capture point, eq. (8): :math:`\mathbf r_{ic} = \mathbf P\mathbf r + \dot{\mathbf r}/\omega_0`.
+
+    Parameters
+    ----------
+    com : array_like, shape (..., 2)
+        Horizontal CoM position :math:`\mathbf P\mathbf r` (m).
+    com_velocity : array_like, shape (..., 2)
+        Horizontal CoM velocity (m/s).
+    omega0 : float
+        :math:`\omega_0 = \sqrt{g/z_0}` (1/s), eq. (4).
+
+    Returns
+    -------
+    ndarray, shape (..., 2)
+        ICP (m). In dimensionless units (``omega0 = 1``) this is eq. (7).
+
+    Examples
+    --------
+    >>> instantaneous_capture_point([-0.4, 0.4], [0.7, -0.3], 1.0)
+    array([0.3, 0.1])
+    """
+    w = _omega(omega0)
+    r = v.array("com", com, last=2, unit="m")
+    rd = v.array("com_velocity", com_velocity, last=2, unit="m/s")
+    _, b = v.broadcast(com=(r, 1), com_velocity=(rd, 1))
+    return b["com"] + b["com_velocity"] / w
+
+
+def orbital_energy(com: Any, com_velocity: Any, pivot: Any, omega0: Any) -> np.ndarray:
+    r"""Per-axis orbital energy per unit mass, eq. (6), in physical units (m²/s²).
+
+    .. math:: E_{LIP,x} = \tfrac12 \dot x^2 - \tfrac12 \omega_0^2 (x - x_{ankle})^2
+
+    Divide by :math:`(\omega_0 z_0)^2` for the paper's dimensionless :math:`E'_{LIP}`.
+    Zero in both axes iff the pivot is at the ICP and the CoM moves toward it (Sec. 5.4).
+    """
+    w = _omega(omega0)
+    r = v.array("com", com, last=2, unit="m")
+    rd = v.array("com_velocity", com_velocity, last=2, unit="m/s")
+    p = v.array("pivot", pivot, last=2, unit="m")
+    return 0.5 * rd**2 - 0.5 * w**2 * (r - p) ** 2
+
+
+def icp_evolution(r_ic: Any, cmp: Any, dt: Any, omega0: Any) -> np.ndarray:
+    r"""ICP after ``dt`` seconds with a constant CMP/CoP/ankle, eq. (13), (22), (36).
+
+    .. math:: \mathbf r_{ic}(\Delta t) = [\mathbf r_{ic}(0) - \mathbf r_{CMP}] e^{\omega_0 \Delta t} + \mathbf r_{CMP}
+
+    ``dt`` may be negative (backward in time).
+    """
+    w = _omega(omega0)
+    xi = v.array("r_ic", r_ic, last=2, unit="m")
+    c = v.array("cmp", cmp, last=2, unit="m")
+    t = v.array("dt", dt, unit="s")
+    e = np.exp(w * t)[..., None]
+    return (xi - c) * e + c
+
+
+def com_evolution(com: Any, com_velocity: Any, cmp: Any, dt: Any, omega0: Any) -> tuple[np.ndarray, np.ndarray]:
+    r"""Closed-form solution of eq. (4)/(19)/(29a) for a constant CMP.
+
+    .. math::
+        \mathbf r(t) - \mathbf r_{CMP} = (\mathbf r_0 - \mathbf r_{CMP})\cosh\omega_0 t
+            + \frac{\dot{\mathbf r}_0}{\omega_0}\sinh\omega_0 t
+
+    Returns
+    -------
+    com, com_velocity : ndarray, shape (..., 2)
+        Position (m) and velocity (m/s) after ``dt`` seconds.
+    """
+    w = _omega(omega0)
+    r = v.array("com", com, last=2, unit="m")
+    rd = v.array("com_velocity", com_velocity, last=2, unit="m/s")
+    c = v.array("cmp", cmp, last=2, unit="m")
+    t = np.asarray(v.array("dt", dt, unit="s"))[..., None]
+    ch, sh = np.cosh(w * t), np.sinh(w * t)
+    x0 = r - c
+    return c + x0 * ch + rd / w * sh, x0 * w * sh + rd * ch
+
+
+def equivalent_constant_cop(cops: Any, durations: Any, omega0: Any) -> np.ndarray:
+    r"""Equivalent constant CoP of a piecewise-constant CoP trajectory, eq. (23)–(25).
+
+    The CoP is held at ``cops[i]`` for ``durations[i]`` seconds, in order. The result is the
+    constant CoP that moves the ICP between the same end points in the same total time. By
+    Theorem 2 it is a weighted average of the CoPs; for two pieces the weights are
+    :math:`1-w'` and :math:`w' = (e^{\Delta t_1'}-1)/(e^{\Delta t_0'+\Delta t_1'}-1)` (eq. 25).
+    In general piece :math:`i` gets weight
+    :math:`e^{-\omega_0 t_i}(1 - e^{-\omega_0 \Delta t_i}) / (1 - e^{-\omega_0 T})` with
+    :math:`t_i` its start time and :math:`T` the total time.
+
+    Parameters
+    ----------
+    cops : array_like, shape (..., k, 2)
+        CoP locations (m).
+    durations : array_like, shape (..., k)
+        Non-negative hold times (s); their sum must be positive.
+    omega0 : float
+        1/s.
+    """
+    w = _omega(omega0)
+    c = v.array("cops", cops, last=2, unit="m", ndim_min=2)
+    d = v.array("durations", durations, unit="s", nonnegative=True, ndim_min=1)
+    if d.shape[-1] != c.shape[-2]:
+        raise ShapeError("durations", f"durations must have one entry per CoP (got {d.shape[-1]} for {c.shape[-2]} CoPs)")
+    total = d.sum(-1)
+    if np.any(total <= 0):
+        raise InvalidParameterError("durations", "durations must sum to a positive time")
+    start = np.cumsum(d, -1) - d
+    # weight of piece i: (e^{-w t_start} - e^{-w t_end}) / (1 - e^{-w T})
+    end = start + d
+    wt = (np.exp(-w * start) - np.exp(-w * end)) / (1.0 - np.exp(-w * total))[..., None]
+    return np.einsum("...k,...kj->...j", wt, c)
+
+
+def equivalent_constant_cop_sampled(times: Any, cops: Any, omega0: Any) -> np.ndarray:
+    r"""Equivalent constant CoP of a sampled CoP trajectory (Theorem 2, continuous form).
+
+    The CoP is interpolated linearly between samples; the weighted average
+
+    .. math:: \mathbf r_{CoP,eq} = \frac{\int_0^T \omega_0 e^{\omega_0 (T-s)} \mathbf r_{CoP}(s)\,ds}{e^{\omega_0 T}-1}
+
+    is integrated exactly for the piecewise-linear interpolant.
+
+    Parameters
+    ----------
+    times : array_like, shape (k,)
+        Strictly increasing sample times (s), k >= 2.
+    cops : array_like, shape (..., k, 2)
+        CoP samples (m).
+    """
+    w = _omega(omega0)
+    t = v.array("times", times, unit="s", ndim_min=1)
+    c = v.array("cops", cops, last=2, unit="m", ndim_min=2)
+    if t.ndim != 1 or len(t) < 2 or np.any(np.diff(t) <= 0):
+        raise InvalidParameterError("times", "times must be a strictly increasing 1-D array with at least 2 samples")
+    if c.shape[-2] != len(t):
+        raise ShapeError("cops", f"cops must have one sample per time (got {c.shape[-2]} for {len(t)} times)")
+    u = w * (t[-1] - t)  # remaining dimensionless time at each sample
+    ua, ub = u[:-1], u[1:]  # ua > ub
+    h = ua - ub
+    # over a piece, c(s) = c_a + (c_b - c_a) * (ua - u)/h ; integrate e^{u} du from ub to ua
+    ia = np.exp(ua) - np.exp(ub)  # int e^u du
+    # int e^u (ua - u)/h du from ub to ua = [e^u (ua - u + 1)]_{ub}^{ua} / h
+    ib = (np.exp(ua) - np.exp(ub) * (ua - ub + 1)) / h
+    wa = ia - ib
+    wb = ib
+    ca, cb = c[..., :-1, :], c[..., 1:, :]
+    num = np.einsum("k,...kj->...j", wa, ca) + np.einsum("k,...kj->...j", wb, cb)
+    return num / (math.exp(u[0]) - 1.0)
+
+
+# --------------------------------------------------------------------------- lunge
+def lunge_duration_max(inertia: Any, theta_max: Any, torque: Any) -> float:
+    r"""Longest bang of the bang-bang hip torque profile, eq. (32): :math:`\Delta t_{RM,max} = \sqrt{J\theta_{max}/\tau_{hip}}` (s)."""
+    j = v.scalar("inertia", inertia, unit="kg m^2", positive=True)
+    th = v.scalar("theta_max", theta_max, unit="rad", positive=True)
+    tau = v.scalar("torque", torque, unit="N m", positive=True)
+    return math.sqrt(j * th / tau)
+
+
+def lunge_cmp_offset(torque: Any, mass: Any, g: Any) -> float:
+    r"""CMP displacement magnitude during one bang, eq. (30b): :math:`\tau_{hip}/(m g)` (m)."""
+    tau = v.scalar("torque", torque, unit="N m", nonnegative=True)
+    m = v.scalar("mass", mass, unit="kg", positive=True)
+    gg = v.scalar("g", g, unit="m/s^2", positive=True)
+    return tau / (m * gg)
+
+
+def lunge_effect(torque: Any, duration: Any, mass: Any, g: Any, omega0: Any) -> float:
+    r"""Magnitude of :math:`\Delta\mathbf r_{CMP*}`, eq. (39b)–(39d), in metres.
+
+    .. math:: \|\Delta\mathbf r_{CMP*}\| = \frac{\tau_{hip}}{m g}\,(1 - e^{-\omega_0\Delta t_{RM}})^2
+
+    A bang-bang lunge started at time 0 moves every later ICP by
+    :math:`-\Delta\mathbf r_{CMP*}\,e^{\omega_0 t}` (eq. 38, 46). With ``torque = tau_hip_max``
+    and ``duration = lunge_duration_max(...)`` this is the maximum, eq. (40).
+    """
+    w = _omega(omega0)
+    d = v.scalar("duration", duration, unit="s", nonnegative=True)
+    return lunge_cmp_offset(torque, mass, g) * (1.0 - math.exp(-w * d)) ** 2
+
+
+def lunge_remaining_effect(elapsed: Any, duration: Any, offset: Any, omega0: Any) -> np.ndarray:
+    r"""Remaining effect :math:`\boldsymbol\rho` of a bang-bang lunge in progress (m).
+
+    A lunge whose first bang displaces the CMP by ``offset`` (vector, m) for ``duration`` s
+    and whose second bang displaces it by ``-offset`` for another ``duration`` s changes the
+    ICP dynamics to :math:`\dot{\boldsymbol\xi} = \omega_0(\boldsymbol\xi - \mathbf r_{CoP} - \Delta\mathbf r_{CMP}(t))`.
+    With
+
+    .. math:: \boldsymbol\rho(t) = \int_t^{t_{end}} \omega_0 e^{\omega_0 (t-s)}\,\Delta\mathbf r_{CMP}(s)\,ds
+
+    the *effective ICP* :math:`\tilde{\boldsymbol\xi} = \boldsymbol\xi - \boldsymbol\rho` obeys
+    :math:`\dot{\tilde{\boldsymbol\xi}} = \omega_0(\tilde{\boldsymbol\xi} - \mathbf r_{CoP})`: the lunge
+    acts like a fixed shift of the ICP, whatever the CoP and the steps do afterwards.
+    At the start (``elapsed = 0``) :math:`\boldsymbol\rho = \Delta\mathbf r_{CMP*}` of eq. (39b);
+    after the lunge it is zero.
+
+    Parameters
+    ----------
+    elapsed : array_like, shape (...)
+        Time since the lunge started (s), >= 0.
+    duration : float
+        Duration of each bang, :math:`\Delta t_{RM}` (s).
+    offset : array_like, shape (..., 2)
+        CMP displacement during the first bang, :math:`\tau_{hip}\hat{\mathbf e}_\tau\times\hat{\mathbf e}_z/(mg)` (m).
+    """
+    w = _omega(omega0)
+    te = np.asarray(v.array("elapsed", elapsed, unit="s", nonnegative=True))
+    d = v.scalar("duration", duration, unit="s", nonnegative=True)
+    off = v.array("offset", offset, last=2, unit="m")
+
+    def seg(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        # int_a^b w e^{w (t - s)} ds for the part of [a, b] after t, with t = te
+        lo = np.maximum(a, te)
+        hi = np.maximum(b, te)
+        return np.exp(-w * (lo - te)) - np.exp(-w * (hi - te))
+
+    z = np.zeros_like(te)
+    factor = seg(z, z + d) - seg(z + d, z + 2 * d)
+    return factor[..., None] * off

@@ -1,0 +1,197 @@
+"""Convex feet (base of support) in the foot frame, Sec. 6.2.
+
+The foot frame has its origin at the ankle, the contact reference point of Sec. 3, and
+is rotated by the foot yaw about the vertical axis. A foot is a convex polygon that
+contains the ankle; the CoP must stay inside it (Sec. 6.2).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from . import _validate as v
+from .errors import NonConvexFootError
+
+__all__ = ["Foot", "rotation"]
+
+
+def rotation(yaw: Any) -> np.ndarray:
+    """Rotation matrices for yaw angles (rad); shape ``(..., 2, 2)``."""
+    yaw = np.asarray(yaw, dtype=float)
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)
+
+
+def _convex_hull(points: np.ndarray) -> np.ndarray:
+    """Monotone-chain convex hull, CCW, without collinear points."""
+    pts = np.unique(points, axis=0)
+    if len(pts) < 3:
+        return pts
+    order = np.lexsort((pts[:, 1], pts[:, 0]))
+    pts = pts[order]
+
+    def half(seq: np.ndarray) -> list[np.ndarray]:
+        h: list[np.ndarray] = []
+        for p in seq:
+            while len(h) >= 2 and np.cross(h[-1] - h[-2], p - h[-2]) <= 0:
+                h.pop()
+            h.append(p)
+        return h
+
+    lower, upper = half(pts), half(pts[::-1])
+    return np.array(lower[:-1] + upper[:-1])
+
+
+class Foot:
+    """A convex foot polygon in the foot frame (ankle at the origin), metres.
+
+    Parameters
+    ----------
+    vertices : array_like, shape (n, 2)
+        Polygon vertices in the foot frame (m), in either orientation; stored CCW.
+        The polygon must be convex, simple and contain the ankle (the origin).
+        Collinear and repeated vertices are dropped.
+
+    Attributes
+    ----------
+    vertices : ndarray, shape (n, 2)
+        CCW vertices (read-only), m.
+    r_max : float
+        Largest distance from the ankle to the foot's edge, :math:`r_{max}` of Sec. 6.5.2 (m).
+
+    Examples
+    --------
+    >>> foot = Foot([(-0.05, -0.05), (0.2, -0.05), (0.2, 0.05), (-0.05, 0.05)])
+    >>> round(foot.r_max, 4)
+    0.2062
+    >>> foot.contains((0.1, 0.0))
+    True
+    """
+
+    __slots__ = ("_vertices", "_r_max", "_toe_index")
+
+    def __init__(self, vertices: Any) -> None:
+        pts = v.array("vertices", vertices, last=2, unit="m")
+        if pts.ndim != 2 or len(pts) < 3:
+            raise NonConvexFootError("vertices", f"vertices must have shape (n, 2) with n >= 3 (got shape {pts.shape})")
+        scale = float(np.max(np.abs(pts))) or 1.0
+        tol = 1e-12 * scale
+        # drop consecutive duplicates (cyclically)
+        keep = np.linalg.norm(pts - np.roll(pts, 1, axis=0), axis=1) > tol
+        pts = pts[keep]
+        if len(pts) < 3:
+            raise NonConvexFootError("vertices", "vertices must span a polygon with non-zero area (fewer than 3 distinct points)")
+        area2 = float(np.sum(pts[:, 0] * np.roll(pts[:, 1], -1) - np.roll(pts[:, 0], -1) * pts[:, 1]))
+        if abs(area2) <= tol * scale:
+            raise NonConvexFootError("vertices", "vertices must span a polygon with non-zero area (all points are collinear)")
+        if area2 < 0:
+            pts = pts[::-1].copy()
+        e = np.roll(pts, -1, axis=0) - pts
+        turn = np.cross(e, np.roll(e, -1, axis=0))  # turn at vertex i+1
+        lens = np.linalg.norm(e, axis=1) * np.linalg.norm(np.roll(e, -1, axis=0), axis=1)
+        if np.any(turn < -1e-12 * lens):
+            bad = int(np.argmin(turn / lens)) + 1
+            raise NonConvexFootError(
+                "vertices", f"vertices must form a convex polygon (reflex turn at vertex {bad % len(pts)}: {pts[bad % len(pts)].tolist()})")
+        keep = turn > 1e-12 * lens
+        pts = np.roll(pts, -1, axis=0)[keep]
+        e = np.roll(pts, -1, axis=0) - pts
+        ang = np.arctan2(e[:, 1], e[:, 0])
+        total = float(np.sum(np.mod(np.diff(np.append(ang, ang[0])), 2 * math.pi)))
+        if abs(total - 2 * math.pi) > 1e-6:
+            raise NonConvexFootError(
+                "vertices", f"vertices must form a simple (non-self-intersecting) polygon (edges turn {total / (2 * math.pi):.0f} times)")
+        # ankle inside: origin to the left of (or on) every edge
+        cross = np.cross(e, -pts)
+        if np.any(cross < -1e-12 * scale * np.linalg.norm(e, axis=1)):
+            raise NonConvexFootError(
+                "vertices", "vertices must enclose the ankle: the origin of the foot frame lies outside the foot polygon")
+        pts.setflags(write=False)
+        self._vertices = pts
+        norms = np.linalg.norm(pts, axis=1)
+        self._toe_index = int(np.argmax(norms))
+        self._r_max = float(norms[self._toe_index])
+
+    # -- constructors -------------------------------------------------------------
+    @classmethod
+    def from_points(cls, points: Any) -> Foot:
+        """Foot from the convex hull of arbitrary points (m), e.g. a measured outline."""
+        pts = v.array("points", points, last=2, unit="m")
+        if pts.ndim != 2:
+            raise NonConvexFootError("points", f"points must have shape (n, 2) (got {pts.shape})")
+        return cls(_convex_hull(pts))
+
+    @classmethod
+    def rectangle(cls, front: float, back: float, width: float) -> Foot:
+        """Rectangular foot: ``front`` ahead of and ``back`` behind the ankle, ``width`` wide (m)."""
+        f = v.scalar("front", front, unit="m", positive=True)
+        b = v.scalar("back", back, unit="m", nonnegative=True)
+        w = v.scalar("width", width, unit="m", positive=True) / 2
+        return cls([(-b, -w), (f, -w), (f, w), (-b, w)])
+
+    # -- properties ---------------------------------------------------------------
+    @property
+    def vertices(self) -> np.ndarray:
+        return self._vertices
+
+    @property
+    def r_max(self) -> float:
+        return self._r_max
+
+    @property
+    def toe(self) -> np.ndarray:
+        """The vertex farthest from the ankle (m)."""
+        return self._vertices[self._toe_index]
+
+    @property
+    def toe_angle(self) -> float:
+        """Direction of :attr:`toe` in the foot frame (rad)."""
+        t = self.toe
+        return math.atan2(t[1], t[0])
+
+    @property
+    def area(self) -> float:
+        p = self._vertices
+        return 0.5 * float(np.sum(p[:, 0] * np.roll(p[:, 1], -1) - np.roll(p[:, 0], -1) * p[:, 1]))
+
+    def optimal_yaw(self, direction: Any) -> Any:
+        """Foot yaw (rad) that points the toe along ``direction`` (rad), footnote 6."""
+        return np.asarray(direction) - self.toe_angle
+
+    def placed(self, ankle: Any, yaw: Any) -> np.ndarray:
+        """World-frame vertices for ankle positions ``(..., 2)`` (m) and yaws ``(...)`` (rad)."""
+        ankle = np.asarray(ankle, dtype=float)
+        rot = rotation(yaw)
+        return np.einsum("...ij,nj->...ni", rot, self._vertices) + ankle[..., None, :]
+
+    def scaled(self, factor: float) -> Foot:
+        """The foot scaled about the ankle (dimensionless factor)."""
+        f = v.scalar("factor", factor, positive=True)
+        return Foot(self._vertices * f)
+
+    def contains(self, point: Any, tol: float = 1e-12) -> Any:
+        """Whether foot-frame points ``(..., 2)`` (m) lie in the foot (boundary included)."""
+        p = np.asarray(point, dtype=float)
+        e = np.roll(self._vertices, -1, axis=0) - self._vertices
+        rel = p[..., None, :] - self._vertices
+        cr = e[:, 0] * rel[..., 1] - e[:, 1] * rel[..., 0]
+        res = np.all(cr >= -tol * np.linalg.norm(e, axis=1), axis=-1)
+        return bool(res) if res.ndim == 0 else res
+
+    # -- value semantics ------------------------------------------------------------
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, Foot) and np.array_equal(self._vertices, other._vertices)
+
+    def __hash__(self) -> int:
+        return hash(self._vertices.tobytes())
+
+    def __repr__(self) -> str:
+        return f"Foot({len(self._vertices)} vertices, r_max={self._r_max:.4g} m)"
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        if hasattr(self, "_r_max"):
+            raise AttributeError("Foot is immutable")
+        object.__setattr__(self, name, value)

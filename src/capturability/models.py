@@ -1,0 +1,644 @@
+r"""The four gait models on the 3D linear inverted pendulum (Sec. 5–7) and their capture limits.
+
+======================================  =======  ===============  ==========================
+model                                   foot     reaction mass    :math:`d_N` (metres)
+======================================  =======  ===============  ==========================
+:class:`LIPMPointFoot`                  point    no               eq. (16), (17)
+:class:`LIPMFiniteFoot`                 convex   no               eq. (26a), (26b)
+:class:`LIPMReactionMass`               convex   yes              eq. (41), (44), (45b), (47)
+:class:`LIPMReactionMassPointFoot`      point    yes              the GUI's fourth model
+======================================  =======  ===============  ==========================
+
+**A trap in eq. (45a).** Read literally, (45a) adds the lunge margin
+:math:`\|\Delta\mathbf r_{CMP*}\|_{max}` at every recursion level, so that it compounds to
+:math:`\|\Delta\mathbf r_{CMP*}\|_{max}/(1-e^{-\Delta t_s'})` and its limit is *not* (45b).
+The lunge can be used once (Sec. 7), so the margin is gained once: the correct recursion
+puts the finite-foot limit :math:`d_{N-1}'` of (26a) on the right-hand side,
+
+.. math:: d_N' = (l_{max}' - r_{max}' + d_{N-1}'^{(26a)})e^{-\Delta t_s'} + r_{max}' + \|\Delta\mathbf r_{CMP*}'\|_{max},
+
+which gives (41) for N = 0, (44) for N = 1, converges to (45b) and reproduces the
+paper's :math:`d_\infty = 0.664` m (Sec. 8). The numerical check in
+:mod:`capturability.verify` decides between the two readings.
+
+**General states.** The paper's limits are for states just after a step with the foot
+optimally oriented. :meth:`GaitModel.steps_to_capture` handles every state as follows.
+Let :math:`t_r = \max(0, \Delta t_s - t_{since\,step})` be the time until a step is
+allowed. A lunge in progress with remaining effect :math:`\boldsymbol\rho` (see
+:func:`~capturability.dynamics.lunge_remaining_effect`) is a fixed shift: the *effective
+ICP* :math:`\tilde{\boldsymbol\xi} = \mathbf r_{ic} - \boldsymbol\rho` moves exactly like
+the ICP of the model without reaction mass, whatever the CoP does and whenever steps
+happen. An available lunge is best used at once (a later start only shrinks its effect
+by :math:`e^{-\omega_0 t}`), so it lets :math:`\tilde{\boldsymbol\xi}` be anywhere in the
+disk of radius :math:`\|\Delta\mathbf r_{CMP*}\|_{max}` about :math:`\mathbf r_{ic}`. This
+holds even when the lunge outlasts the earliest step (:math:`2\Delta t_{RM} > \Delta t_s`),
+which the paper excludes by assumption but its Appendix B parameters need.
+
+With the stance foot :math:`F` (world frame) the state is 0-step capturable iff some
+:math:`\tilde{\boldsymbol\xi}` lies in :math:`F` (Corollary 2, Sec. 7.5.1). Otherwise, by
+Theorem 2, the effective ICPs reachable at the earliest step time form
+:math:`B = (1+k)\tilde{\boldsymbol\xi} - kF` (:math:`k = e^{\omega_0 t_r}-1`, region A of
+Fig. 8, widened by the lunge disk to region B of Fig. 11) and all later ones the convex
+wedge :math:`C = B \oplus \mathrm{cone}(B - F)` (region C). After a step to
+:math:`\mathbf s` (yaw chosen optimally) the state is :math:`(N-1)`-step capturable iff
+:math:`\|\tilde{\boldsymbol\xi} - \mathbf s\| \le d_{N-1}` of the model without reaction mass
+(Sec. 7.6.3). Hence the state is N-step capturable (N >= 1) iff
+
+.. math:: \mathrm{dist}(\mathbf r_{ankle}, C) \le l_{max} + d_{N-1}^{(26a)}.
+
+For a state just after a step, ICP at distance D along the toe direction, this reduces
+to :math:`D \le d_N` of the paper. Unlike the paper's special case, the nearest point of
+C need not be reached at the earliest step time (a CoP at the heel of a long foot can
+move the ICP toward the ankle), which the wedge accounts for.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from . import _geometry as geo
+from . import _validate as v
+from .dynamics import lunge_remaining_effect
+from .errors import InvalidParameterError, InvalidTypeError, LungeConstraintError, ShapeError
+from .foot import Foot, rotation
+from .state import State
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .regions import CaptureRegions
+
+__all__ = [
+    "NOT_CAPTURABLE",
+    "CaptureLimits",
+    "GaitModel",
+    "LIPMFiniteFoot",
+    "LIPMPointFoot",
+    "LIPMReactionMass",
+    "LIPMReactionMassPointFoot",
+]
+
+#: Value used in integer arrays returned by :meth:`GaitModel.steps_to_capture` for batch
+#: entries that are not capturable in any number of steps.
+NOT_CAPTURABLE = -1
+#: ... and for entries that are only capturable with infinitely many steps (distance = d_inf).
+INFINITE_STEPS = np.iinfo(np.int64).max
+
+G_DEFAULT = 9.81
+
+
+@dataclass(frozen=True)
+class CaptureLimits:
+    """Capture limits :math:`d_0 \\ldots d_{n_{max}}` and :math:`d_\\infty` of one model (m).
+
+    Attributes
+    ----------
+    model : GaitModel
+    d_n : tuple of float
+        ``d_n[i]`` is :math:`d_i` (m), i = 0 … n_max.
+    d_inf : float
+        :math:`d_\\infty` (m).
+    """
+
+    model: GaitModel
+    d_n: tuple[float, ...]
+    d_inf: float
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"model": self.model.name, "d_n": list(self.d_n), "d_inf": self.d_inf, "unit": "m"}
+
+    def plot(self, ax: Any = None) -> Any:
+        """Bar-and-line plot of :math:`d_N` against N with :math:`d_\\infty` (matplotlib axes)."""
+        from .plotting import plot_capture_limits
+
+        return plot_capture_limits(self, ax=ax)
+
+
+@dataclass(frozen=True)
+class GaitModel:
+    """Common base of the gait models; use one of the four concrete classes.
+
+    Parameters
+    ----------
+    z0 : float
+        CoM height :math:`z_0` (m), > 0.
+    l_max : float
+        Maximum step length :math:`l_{max}` between consecutive ankles (m), > 0 (Sec. 5.2).
+    dt_step : float
+        Minimum step time :math:`\\Delta t_s` (s), > 0 (Sec. 5.2).
+    g : float
+        Gravitational acceleration (m/s²), > 0.
+    """
+
+    z0: float
+    l_max: float
+    dt_step: float
+    g: float = G_DEFAULT
+
+    name = "base"
+    has_foot = False
+    has_reaction_mass = False
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "z0", v.scalar("z0", self.z0, unit="m", positive=True))
+        object.__setattr__(self, "l_max", v.scalar("l_max", self.l_max, unit="m", positive=True))
+        object.__setattr__(self, "dt_step", v.scalar("dt_step", self.dt_step, unit="s", positive=True))
+        object.__setattr__(self, "g", v.scalar("g", self.g, unit="m/s^2", positive=True))
+
+    # -- derived parameters -----------------------------------------------------------
+    @property
+    def omega0(self) -> float:
+        """:math:`\\omega_0 = \\sqrt{g/z_0}` (1/s), eq. (4)."""
+        return math.sqrt(self.g / self.z0)
+
+    @property
+    def r_max(self) -> float:
+        """:math:`r_{max}`, largest ankle-to-foot-edge distance (m); 0 for a point foot."""
+        return 0.0
+
+    @property
+    def dt_rm_max(self) -> float:
+        """:math:`\\Delta t_{RM,max}` at :math:`\\tau_{hip,max}` (s), eq. (32); 0 without reaction mass."""
+        return 0.0
+
+    @property
+    def lunge_offset_max(self) -> float:
+        """:math:`\\|\\Delta\\mathbf r_{CMP*}\\|_{max}` (m), eq. (39)–(40); 0 without reaction mass."""
+        return 0.0
+
+    @property
+    def step_ratio(self) -> float:
+        """:math:`e^{-\\omega_0\\Delta t_s}`, the ratio of the geometric series of :math:`d_N` (Sec. 5.6.2)."""
+        return math.exp(-self.omega0 * self.dt_step)
+
+    @property
+    def foot_or_none(self) -> Foot | None:
+        return None
+
+    # -- capture limits ---------------------------------------------------------------
+    def _d_no_lunge(self, n: Any) -> Any:
+        """Closed form of recursion (16)/(26a): :math:`d_n = r + l e (1 - e^n)/(1 - e)`."""
+        e = self.step_ratio
+        q = self.l_max * e / (1.0 - e)
+        n = np.asarray(n, dtype=float)
+        out = self.r_max + q * (1.0 - np.power(e, n))
+        return float(out) if out.ndim == 0 else out
+
+    def capture_limit(self, n: Any) -> float:
+        """Capture limit :math:`d_n` (m) for n = 0, 1, 2, … or ``math.inf``.
+
+        The largest distance between the ICP and the ankle, just after a step with the foot
+        optimally oriented, for which the state is n-step capturable: eq. (16)–(17) for the
+        point foot, (26a)–(26b) for the finite foot, (41), (44), (45b) for the reaction mass
+        (see the module docstring on (45a)).
+
+        Examples
+        --------
+        >>> m = LIPMPointFoot(z0=1.0, l_max=1.0, dt_step=1.0, g=1.0)
+        >>> [round(m.capture_limit(n), 4) for n in (1, 2, 3, 4)]
+        [0.3679, 0.5032, 0.553, 0.5713]
+        >>> round(m.capture_limit(math.inf), 4)
+        0.582
+        """
+        if isinstance(n, bool) or not isinstance(n, (int, float, np.integer, np.floating)):
+            raise InvalidTypeError("n", f"n must be a non-negative integer or math.inf (got {n!r})")
+        if isinstance(n, (float, np.floating)):
+            if math.isinf(n) and n > 0:
+                return self.capture_limit_inf()
+            if not float(n).is_integer():
+                raise InvalidParameterError("n", f"n must be a non-negative integer or math.inf (got {n})")
+        if n < 0:
+            raise InvalidParameterError("n", f"n must be >= 0 (got {n})")
+        return float(self._d_no_lunge(int(n))) + self.lunge_offset_max
+
+    def capture_limit_inf(self) -> float:
+        """:math:`d_\\infty` (m), eq. (17b), (26b), (45b), (47)."""
+        e = self.step_ratio
+        return self.l_max * e / (1.0 - e) + self.r_max + self.lunge_offset_max
+
+    def capture_limits(self, n_max: int = 4) -> CaptureLimits:
+        """:math:`d_0 \\ldots d_{n_{max}}` and :math:`d_\\infty` as a :class:`CaptureLimits` result."""
+        if isinstance(n_max, bool) or not isinstance(n_max, (int, np.integer)) or n_max < 0:
+            raise InvalidParameterError("n_max", f"n_max must be an integer >= 0 (got {n_max!r})")
+        return CaptureLimits(self, tuple(self.capture_limit(i) for i in range(int(n_max) + 1)),
+                             self.capture_limit_inf())
+
+    def paper_recursion(self, n: int, *, literal_45a: bool = False) -> float:
+        """:math:`d_n` by iterating the paper's recursion (16), (26a) or (45a) from :math:`d_0`.
+
+        ``literal_45a=True`` iterates (45a) exactly as printed, compounding the lunge margin
+        at every level (see the module docstring); it is there to expose that trap.
+        """
+        e, lm, r, dl = self.step_ratio, self.l_max, self.r_max, self.lunge_offset_max
+        d_ff = r
+        d = r + dl
+        for _ in range(int(n)):
+            d_prev = d if literal_45a else d_ff
+            d = (lm - r + d_prev) * e + r + dl
+            d_ff = (lm - r + d_ff) * e + r
+        return d
+
+    # -- state handling ----------------------------------------------------------------
+    def _foot_world(self, ankle: np.ndarray, yaw: np.ndarray) -> np.ndarray:
+        """Stance foot polygons ``(B, n, 2)``; a point foot is a single vertex."""
+        foot = self.foot_or_none
+        if foot is None:
+            return ankle[:, None, :]
+        return np.einsum("bij,nj->bni", rotation(yaw), foot.vertices) + ankle[:, None, :]
+
+    def check_state(self, state: State) -> None:
+        """Raise a typed error if ``state`` is not a valid state of this model."""
+        if not isinstance(state, State):
+            raise InvalidTypeError("state", f"state must be a capturability.State (got {type(state).__name__})")
+        if state.lunge.status == "in_progress":
+            if not self.has_reaction_mass:
+                raise InvalidParameterError("lunge", f"a lunge in progress needs a reaction-mass model (got {self.name})")
+            self._lunge_profile(state.lunge)
+        foot = self.foot_or_none
+        if state.cop is not None:
+            b = state.broadcast()
+            rel = b["cop"] - b["ankle"]
+            if foot is None:
+                ok = np.linalg.norm(rel, axis=-1) <= 1e-9 * self.z0
+            else:
+                local = np.einsum("...ji,...j->...i", rotation(b["foot_yaw"]), rel)
+                ok = np.asarray(foot.contains(local, tol=1e-9))
+            if not np.all(ok):
+                raise InvalidParameterError("cop", "cop must lie inside the stance foot (Sec. 6.2)"
+                                            + (" (a point foot: cop = ankle)" if foot is None else ""))
+
+    def _lunge_profile(self, lunge: Any) -> tuple[float, float]:
+        """(torque, duration) of a lunge, validated against the limits (Sec. 7.2)."""
+        raise InvalidParameterError("lunge", f"{self.name} has no reaction mass")
+
+    def _effective_icp(self, state: State) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
+        """Flattened (B, 2) centre and (B,) radius of the effective-ICP disk, and the fields."""
+        self.check_state(state)
+        b = {k: np.ascontiguousarray(a).reshape((-1,) + a.shape[len(state.shape):]) for k, a in state.broadcast().items()}
+        r_ic = b["com"] + b["com_velocity"] / self.omega0
+        radius = np.zeros(len(r_ic))
+        if self.has_reaction_mass:
+            lunge = state.lunge
+            if lunge.status == "available":
+                radius = radius + self.lunge_offset_max
+            elif lunge.status == "in_progress":
+                torque, duration = self._lunge_profile(lunge)
+                assert lunge.direction is not None and lunge.start_time is not None
+                off = torque / (self.mass_value * self.g) * np.array([math.cos(lunge.direction), math.sin(lunge.direction)])
+                rho = lunge_remaining_effect(state.time - lunge.start_time, duration, off, self.omega0)
+                r_ic = r_ic - rho
+        return r_ic, radius, b
+
+    @property
+    def mass_value(self) -> float:
+        return 1.0
+
+    def _wedge(self, state: State, window: float) -> dict[str, np.ndarray]:
+        """Geometry of the reachable effective-ICP sets for a batch of states.
+
+        Returns flattened arrays: ``xi`` (B, 2) effective ICP centre, ``radius`` (B,),
+        ``foot`` (B, n, 2), ``ankle`` (B, 2), ``k`` (B,), ``captured`` (B,) 0-step capturable,
+        ``region_a`` (B, n, 2) region A polygon, ``delta`` (B,) its offset (region B =
+        region_a ⊕ disk(delta)), and ``wedge`` (B, m, 2): a polygon W with region C = W ⊕
+        disk(delta) inside the disk of radius ``window`` about the ankle.
+        """
+        xi, radius, b = self._effective_icp(state)
+        ankle = b["ankle"]
+        foot = self._foot_world(ankle, b["foot_yaw"])
+        t_rem = np.maximum(0.0, self.dt_step - b["time_since_step"])
+        k = np.expm1(self.omega0 * t_rem)
+        tol = 1e-12 * self.z0
+        d_foot = geo.point_polygon_distance(xi, foot) if foot.shape[1] > 1 else np.linalg.norm(xi - ankle, axis=-1)
+        captured = d_foot <= radius + tol
+        region_a = (1.0 + k)[:, None, None] * xi[:, None, :] - k[:, None, None] * foot
+        delta = radius * (1.0 + k)
+        reach = np.linalg.norm(region_a - ankle[:, None, :], axis=-1).max(axis=-1) + delta
+        length = window + 2.0 * reach + self.z0
+        # the cone is only defined where not 0-step capturable; use a harmless centre elsewhere
+        safe_xi = np.where(captured[:, None], foot.mean(axis=1) + 10.0 * (radius[:, None] + self.z0), xi)
+        fan = geo.cone_fan(safe_xi, foot, radius, length)
+        wedge = geo.minkowski_sum(region_a, fan)
+        return {"xi": xi, "radius": radius, "foot": foot, "ankle": ankle, "k": k, "captured": captured,
+                "region_a": region_a, "delta": delta, "wedge": wedge, "t_rem": t_rem}
+
+    def _distance_to_wedge(self, state: State) -> tuple[np.ndarray, np.ndarray]:
+        w = self._wedge(state, window=0.0)
+        d = geo.point_polygon_distance(w["ankle"], w["wedge"]) - w["delta"]
+        return np.maximum(d, 0.0), w["captured"]
+
+    def steps_to_capture(self, state: State) -> Any:
+        """Smallest N for which ``state`` is N-step capturable (Definition 1).
+
+        Returns ``None`` when no number of steps suffices and ``math.inf`` in the limiting
+        case that only infinitely many steps do. For an array of states, returns an integer
+        array with :data:`NOT_CAPTURABLE` (-1) and :data:`INFINITE_STEPS` for those cases.
+        The derivation for general states is in the module docstring.
+        """
+        dist, captured = self._distance_to_wedge(state)
+        e = self.step_ratio
+        q = self.l_max * e / (1.0 - e)
+        tol = 1e-12 * self.z0
+        excess = dist - self.l_max - self.r_max  # needs d_{N-1}^{ff} - r >= excess
+        with np.errstate(divide="ignore", invalid="ignore"):
+            frac = 1.0 - np.maximum(excess, 0.0) / q
+            n_minus_1 = np.where(excess <= tol, 0.0, np.ceil(np.log(np.clip(frac, 1e-300, None)) / math.log(e) - 1e-9))
+        n_minus_1 = np.maximum(n_minus_1, 0.0)
+        # guard the rounding: make sure d_{N-1} >= excess + r, and d_{N-2} is not
+        for _ in range(2):
+            short = (self._d_no_lunge(n_minus_1) < dist - self.l_max - tol) & (excess < q - tol)
+            n_minus_1 = np.where(short, n_minus_1 + 1, n_minus_1)
+        d_inf_ff = self.r_max + q
+        gap = dist - self.l_max - d_inf_ff
+        n = (n_minus_1 + 1).astype(np.int64)
+        n = np.where(gap > tol, NOT_CAPTURABLE, n)
+        n = np.where((gap >= -tol) & (gap <= tol), INFINITE_STEPS, n)
+        n = np.where(captured, 0, n)
+        if state.shape == ():
+            val = int(n[0])
+            if val == NOT_CAPTURABLE:
+                return None
+            if val == INFINITE_STEPS:
+                return math.inf
+            return val
+        return n.reshape(state.shape)
+
+    def is_capturable(self, state: State, n: Any = math.inf) -> Any:
+        """Whether ``state`` is n-step capturable, n = 0, 1, … or ``math.inf`` (Definition 1)."""
+        if isinstance(n, bool) or not isinstance(n, (int, float, np.integer, np.floating)) or n < 0 or (
+                not math.isinf(n) and not float(n).is_integer()):
+            raise InvalidParameterError("n", f"n must be a non-negative integer or math.inf (got {n!r})")
+        dist, captured = self._distance_to_wedge(state)
+        tol = 1e-12 * self.z0
+        if n == 0:
+            res = captured
+        else:
+            lim = self._d_no_lunge(math.inf if math.isinf(n) else int(n) - 1)
+            res = captured | (dist <= self.l_max + lim + tol)
+        if state.shape == ():
+            return bool(res[0])
+        return res.reshape(state.shape)
+
+    def icp(self, state: State) -> np.ndarray:
+        """Instantaneous capture point of ``state`` (m), eq. (8)."""
+        return state.com + state.com_velocity / self.omega0
+
+    def capture_regions(self, state: State, n_max: int = 4, *, footholds: Any = None,
+                        chord_tol: float | None = None) -> CaptureRegions:
+        """N-step capture regions of ``state``, see :func:`capturability.regions.capture_regions`."""
+        from .regions import capture_regions
+
+        return capture_regions(self, state, n_max=n_max, footholds=footholds, chord_tol=chord_tol)
+
+    # -- conversions -----------------------------------------------------------------------
+    def dimensionless(self) -> GaitModel:
+        """The same model in the paper's dimensionless units (Sec. 5.3, 6.3, 7.3): z0 = g = m = 1."""
+        return replace(self, z0=1.0, l_max=self.l_max / self.z0, dt_step=self.dt_step * self.omega0, g=1.0)
+
+    def to_dict(self) -> dict[str, Any]:
+        d: dict[str, Any] = {"model": self.name, "z0": self.z0, "l_max": self.l_max, "dt_step": self.dt_step, "g": self.g}
+        return d
+
+
+def _foot_param(foot: Any) -> Foot:
+    if isinstance(foot, Foot):
+        return foot
+    if foot is None:
+        raise InvalidParameterError("foot", "foot is required for a finite-foot model (a Foot or (n, 2) vertices in m)")
+    try:
+        return Foot(foot)
+    except ShapeError as exc:
+        raise ShapeError("foot", f"foot: {exc}") from exc
+
+
+@dataclass(frozen=True)
+class LIPMPointFoot(GaitModel):
+    """3D-LIPM with point foot (Sec. 5): stepping is the only balance mechanism.
+
+    Examples
+    --------
+    >>> m = LIPMPointFoot(z0=0.95, l_max=0.7, dt_step=0.3)
+    >>> round(m.capture_limit(math.inf), 3)
+    0.431
+    """
+
+    mass: float | None = None
+
+    name = "point_foot"
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.mass is not None:
+            object.__setattr__(self, "mass", v.scalar("mass", self.mass, unit="kg", positive=True))
+
+    @property
+    def mass_value(self) -> float:
+        return 1.0 if self.mass is None else float(self.mass)
+
+    def dimensionless(self) -> LIPMPointFoot:
+        return replace(self, z0=1.0, l_max=self.l_max / self.z0, dt_step=self.dt_step * self.omega0, g=1.0,
+                       mass=None if self.mass is None else 1.0)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {**super().to_dict(), "mass": self.mass}
+
+
+@dataclass(frozen=True)
+class LIPMFiniteFoot(GaitModel):
+    """3D-LIPM with a finite convex foot (Sec. 6): the CoP may be anywhere in the foot.
+
+    Parameters
+    ----------
+    foot : Foot or array_like, shape (n, 2)
+        The foot polygon in the foot frame (m), ankle at the origin.
+    mass : float, optional
+        Body mass (kg); only needed to convert impulses (N s) to velocity changes.
+    """
+
+    foot: Foot = field(default=None)  # type: ignore[assignment]
+    mass: float | None = None
+
+    name = "finite_foot"
+    has_foot = True
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        object.__setattr__(self, "foot", _foot_param(self.foot))
+        if self.mass is not None:
+            object.__setattr__(self, "mass", v.scalar("mass", self.mass, unit="kg", positive=True))
+
+    @property
+    def r_max(self) -> float:
+        return self.foot.r_max
+
+    @property
+    def foot_or_none(self) -> Foot:
+        return self.foot
+
+    @property
+    def mass_value(self) -> float:
+        return 1.0 if self.mass is None else float(self.mass)
+
+    def point_foot(self) -> LIPMPointFoot:
+        return LIPMPointFoot(self.z0, self.l_max, self.dt_step, self.g, mass=self.mass)
+
+    def dimensionless(self) -> LIPMFiniteFoot:
+        return replace(self, z0=1.0, l_max=self.l_max / self.z0, dt_step=self.dt_step * self.omega0, g=1.0,
+                       foot=self.foot.scaled(1.0 / self.z0), mass=None if self.mass is None else 1.0)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {**super().to_dict(), "foot": self.foot.vertices.tolist(), "mass": self.mass}
+
+
+@dataclass(frozen=True)
+class _ReactionMassMixin(GaitModel):
+    """Reaction-mass parameters (Sec. 7): mass, inertia, angle and torque limits."""
+
+    mass: float = 70.0
+    inertia: float = 8.0
+    theta_max: float = 0.5
+    tau_hip_max: float = 100.0
+    allow_long_lunge: bool = False
+
+    has_reaction_mass = True
+
+    def _check_rm(self) -> None:
+        object.__setattr__(self, "mass", v.scalar("mass", self.mass, unit="kg", positive=True))
+        object.__setattr__(self, "inertia", v.scalar("inertia", self.inertia, unit="kg m^2", positive=True))
+        object.__setattr__(self, "theta_max", v.scalar("theta_max", self.theta_max, unit="rad", positive=True))
+        object.__setattr__(self, "tau_hip_max", v.scalar("tau_hip_max", self.tau_hip_max, unit="N m", positive=True))
+        if not isinstance(self.allow_long_lunge, bool):
+            raise InvalidTypeError("allow_long_lunge", "allow_long_lunge must be True or False")
+        total = 2.0 * self.dt_rm_max
+        if total > self.dt_step * (1 + 1e-12) and not self.allow_long_lunge:
+            ds = self.dt_step
+            raise LungeConstraintError(
+                "tau_hip_max",
+                f"the lunge 2*dt_rm_max = 2*sqrt(inertia*theta_max/tau_hip_max) = {total:.6g} s must not exceed "
+                f"dt_step = {ds:.6g} s (Sec. 7: the torque profile ends before the earliest step). It holds for "
+                f"tau_hip_max >= {4 * self.inertia * self.theta_max / ds**2:.6g} N m, or inertia <= "
+                f"{self.tau_hip_max * ds**2 / (4 * self.theta_max):.6g} kg m^2, or theta_max <= "
+                f"{self.tau_hip_max * ds**2 / (4 * self.inertia):.6g} rad, or dt_step >= {total:.6g} s. "
+                "Or pass allow_long_lunge=True: the analysis here stays exact when the lunge outlasts the step "
+                "(Appendix B's parameters need it).")
+
+    @property
+    def dt_rm_max(self) -> float:
+        return math.sqrt(self.inertia * self.theta_max / self.tau_hip_max)
+
+    @property
+    def lunge_offset_max(self) -> float:
+        return self.tau_hip_max / (self.mass * self.g) * (1.0 - math.exp(-self.omega0 * self.dt_rm_max)) ** 2
+
+    @property
+    def lunge_total_time(self) -> float:
+        """:math:`2\\Delta t_{RM,max}` (s)."""
+        return 2.0 * self.dt_rm_max
+
+    @property
+    def mass_value(self) -> float:
+        return float(self.mass)
+
+    def _lunge_profile(self, lunge: Any) -> tuple[float, float]:
+        torque = self.tau_hip_max if lunge.torque is None else float(lunge.torque)
+        if torque > self.tau_hip_max * (1 + 1e-12):
+            raise InvalidParameterError("lunge.torque", f"lunge.torque must be <= tau_hip_max = {self.tau_hip_max} N m (got {torque})")
+        dmax = math.sqrt(self.inertia * self.theta_max / torque)
+        duration = dmax if lunge.duration is None else float(lunge.duration)
+        if duration > dmax * (1 + 1e-12):
+            raise InvalidParameterError(
+                "lunge.duration", f"lunge.duration must be <= sqrt(inertia*theta_max/torque) = {dmax:.6g} s (angle limit, eq. 32; got {duration})")
+        return torque, duration
+
+    def _rm_dict(self) -> dict[str, Any]:
+        return {"mass": self.mass, "inertia": self.inertia, "theta_max": self.theta_max,
+                "tau_hip_max": self.tau_hip_max, "allow_long_lunge": self.allow_long_lunge}
+
+    def _dimless_rm(self) -> dict[str, Any]:
+        return {"mass": 1.0, "inertia": self.inertia / (self.mass * self.z0**2),
+                "tau_hip_max": self.tau_hip_max / (self.mass * self.g * self.z0)}
+
+
+@dataclass(frozen=True)
+class LIPMReactionMassPointFoot(_ReactionMassMixin):
+    """3D-LIPM with point foot and reaction mass: the fourth model of the authors' GUI.
+
+    Stepping plus one bang-bang lunge (Sec. 7 with :math:`r_{max} = 0`).
+    """
+
+    name = "reaction_mass_point_foot"
+
+    def __post_init__(self) -> None:
+        GaitModel.__post_init__(self)
+        self._check_rm()
+
+    def point_foot(self) -> LIPMPointFoot:
+        return LIPMPointFoot(self.z0, self.l_max, self.dt_step, self.g, mass=self.mass)
+
+    def without_reaction_mass(self) -> LIPMPointFoot:
+        return self.point_foot()
+
+    def dimensionless(self) -> LIPMReactionMassPointFoot:
+        return replace(self, z0=1.0, l_max=self.l_max / self.z0, dt_step=self.dt_step * self.omega0, g=1.0,
+                       **self._dimless_rm())
+
+    def to_dict(self) -> dict[str, Any]:
+        return {**super().to_dict(), **self._rm_dict()}
+
+
+@dataclass(frozen=True)
+class LIPMReactionMass(_ReactionMassMixin):
+    """3D-LIPM with finite foot and reaction mass (Sec. 7).
+
+    Parameters
+    ----------
+    foot : Foot or array_like
+        Foot polygon (m), ankle at the origin.
+    mass : float
+        Body mass m (kg).
+    inertia : float
+        Scalar moment of inertia J of the reaction mass about its CoM (kg m²), Sec. 7.2.
+    theta_max : float
+        Angle limit of the reaction mass (rad).
+    tau_hip_max : float
+        Hip torque limit (N m).
+    allow_long_lunge : bool
+        Accept :math:`2\\Delta t_{RM,max} > \\Delta t_s` (see the module docstring).
+    """
+
+    foot: Foot = field(default=None)  # type: ignore[assignment]
+
+    name = "reaction_mass"
+    has_foot = True
+
+    def __post_init__(self) -> None:
+        GaitModel.__post_init__(self)
+        object.__setattr__(self, "foot", _foot_param(self.foot))
+        self._check_rm()
+
+    @property
+    def r_max(self) -> float:
+        return self.foot.r_max
+
+    @property
+    def foot_or_none(self) -> Foot:
+        return self.foot
+
+    def without_reaction_mass(self) -> LIPMFiniteFoot:
+        return LIPMFiniteFoot(self.z0, self.l_max, self.dt_step, self.g, foot=self.foot, mass=self.mass)
+
+    def point_foot(self) -> LIPMPointFoot:
+        return LIPMPointFoot(self.z0, self.l_max, self.dt_step, self.g, mass=self.mass)
+
+    def reaction_mass_point_foot(self) -> LIPMReactionMassPointFoot:
+        return LIPMReactionMassPointFoot(self.z0, self.l_max, self.dt_step, self.g, mass=self.mass,
+                                         inertia=self.inertia, theta_max=self.theta_max,
+                                         tau_hip_max=self.tau_hip_max, allow_long_lunge=self.allow_long_lunge)
+
+    def dimensionless(self) -> LIPMReactionMass:
+        return replace(self, z0=1.0, l_max=self.l_max / self.z0, dt_step=self.dt_step * self.omega0, g=1.0,
+                       foot=self.foot.scaled(1.0 / self.z0), **self._dimless_rm())
+
+    def to_dict(self) -> dict[str, Any]:
+        return {**super().to_dict(), "foot": self.foot.vertices.tolist(), **self._rm_dict()}
