@@ -12,7 +12,7 @@ import math
 import numpy as np
 
 TWO_PI = 2.0 * math.pi
-FAN_PIECES = 4
+FAN_PIECES = 2
 
 
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -1,0 +1,311 @@
+r"""N-step capture regions and capturability margins (Sec. 5.7, 6.6, 7.6, 8; Fig. 6, 8, 11, 12).
+
+The construction follows the paper for every model and extends it to every state:
+
+1. **Region A** — effective ICPs reachable at the earliest step time: the foot reflected
+   through the effective ICP and scaled by :math:`k = e^{\omega_0 t_r} - 1`,
+   :math:`A = (1+k)\tilde{\boldsymbol\xi} - kF` (Sec. 6.6.1, eq. 22 with Theorem 2); a point
+   for a point foot (Sec. 5.7.1). :math:`t_r` is the time until a step is allowed
+   (0 once allowed: then A is the current effective ICP).
+2. **Region B** — A widened by an available lunge, :math:`B = A \oplus \mathrm{disk}(\delta)`,
+   :math:`\delta = \|\Delta\mathbf r_{CMP*}\|_{max} e^{\omega_0 t_r}` (Sec. 7.6.1, eq. 46). A lunge in
+   progress is a fixed shift of the effective ICP instead (see :mod:`capturability.models`).
+3. **Region C** — all later effective ICPs: the lines of sight from the foot through B,
+   :math:`C = B \oplus \mathrm{cone}(B - F)` (Sec. 6.6.2, 7.6.2), a convex wedge.
+4. **N-step regions** — points of the step circle within :math:`d_{N-1}` of C, with
+   :math:`d_{N-1}` from (26a) (or (16)) even for the reaction-mass models (Sec. 7.6.3):
+   :math:`R_N = (C \oplus \mathrm{disk}(d_{N-1})) \cap \mathrm{disk}(\mathbf r_{ankle}, l_{max})`.
+
+A state that is 0-step capturable has the whole step disk as every N-step region (the
+ICP can be steered anywhere before stepping). Region boundaries are segments and
+circular arcs; margins (areas, Sec. 8) are computed from them exactly by Green's theorem
+(:mod:`capturability._arcgeom`); the shapely geometries handed out for display and
+point tests are inscribed polygons whose chords deviate from the arcs by at most
+``chord_tol``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import shapely
+from shapely.geometry import LineString, MultiPoint, Point, Polygon
+from shapely.geometry.base import BaseGeometry
+
+from . import _arcgeom as ag
+from . import _footholds
+from .errors import InvalidParameterError, InvalidTypeError
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .models import GaitModel
+    from .state import State
+
+__all__ = ["CaptureRegions", "capture_regions"]
+
+
+def _n_values(n_max: Any) -> tuple[float, ...]:
+    if isinstance(n_max, bool) or not isinstance(n_max, (int, np.integer)):
+        raise InvalidTypeError("n_max", f"n_max must be an integer >= 1 (got {n_max!r})")
+    if n_max < 1:
+        raise InvalidParameterError("n_max", f"n_max must be >= 1 (got {n_max})")
+    return tuple(float(n) for n in range(1, int(n_max) + 1)) + (math.inf,)
+
+
+class CaptureRegions:
+    """N-step capture regions of one state (or an array of states) of a gait model.
+
+    Use :meth:`capturability.GaitModel.capture_regions` to make one.
+
+    Attributes
+    ----------
+    model : GaitModel
+    state : State
+    n_values : tuple of float
+        1, 2, …, n_max and ``math.inf``.
+    margins : ndarray, shape (..., len(n_values))
+        Exact N-step capturability margins (areas, m²), Sec. 8.
+    chord_tol : float
+        Largest deviation (m) of the display polygons' chords from the true arcs.
+
+    Examples
+    --------
+    >>> import capturability as cap
+    >>> m = cap.LIPMFiniteFoot(z0=1.0, l_max=1.0, dt_step=1.0, g=1.0, foot=cap.Foot.rectangle(0.2, 0.05, 0.1))
+    >>> R = m.capture_regions(cap.State(com=(0, 0), com_velocity=(0.3, 0.0)), n_max=2)
+    >>> R.margin(1) <= R.margin(2) <= R.margin(math.inf)
+    True
+    """
+
+    def __init__(self, model: GaitModel, state: State, n_values: tuple[float, ...], data: dict[str, np.ndarray],
+                 pieces: ag.Pieces, margins: np.ndarray, chord_tol: float, footholds: BaseGeometry | None) -> None:
+        self.model = model
+        self.state = state
+        self.n_values = n_values
+        self._data = data
+        self._pieces = pieces
+        self.margins = margins.reshape(state.shape + (len(n_values),))
+        self.margins.setflags(write=False)
+        self.chord_tol = chord_tol
+        self.footholds = footholds
+        self._cache: dict[tuple[int, int], BaseGeometry] = {}
+
+    # -- indexing ------------------------------------------------------------------------
+    @property
+    def shape(self) -> tuple[int, ...]:
+        return self.state.shape
+
+    def _level(self, n: Any) -> int:
+        try:
+            val = float(n)
+        except (TypeError, ValueError) as exc:
+            raise InvalidTypeError("n", f"n must be one of {self.n_values} (got {n!r})") from exc
+        if val not in self.n_values:
+            raise InvalidParameterError("n", f"n must be one of {list(self.n_values)} (got {n!r})")
+        return self.n_values.index(val)
+
+    def _flat(self, index: Any) -> int:
+        if self.shape == ():
+            if index not in ((), None):
+                raise InvalidParameterError("index", "a single state takes no index")
+            return 0
+        return int(np.ravel_multi_index(index if isinstance(index, tuple) else (index,), self.shape))
+
+    def margin(self, n: Any) -> Any:
+        """Exact N-step capturability margin (m²) for N in :attr:`n_values` (float, or array for a batch)."""
+        out = self.margins[..., self._level(n)]
+        return float(out) if out.ndim == 0 else out
+
+    def geometry(self, n: Any, index: Any = ()) -> BaseGeometry:
+        """Shapely geometry of the N-step region of one state (world frame, m)."""
+        lev = self._level(n)
+        b = self._flat(index)
+        key = (b, lev)
+        if key not in self._cache:
+            geom = self._region_geometry(b, lev + 1)
+            if self.footholds is not None:
+                geom = geom.intersection(self.footholds)
+            self._cache[key] = geom
+        return self._cache[key]
+
+    def __getitem__(self, n: Any) -> Any:
+        if self.shape == ():
+            return self.geometry(n)
+        out = np.empty(self.shape, dtype=object)
+        for idx in np.ndindex(*self.shape):
+            out[idx] = self.geometry(n, idx)
+        return out
+
+    def __iter__(self) -> Iterator[float]:
+        return iter(self.n_values)
+
+    def __len__(self) -> int:
+        return len(self.n_values)
+
+    def items(self) -> Iterator[tuple[float, Any]]:
+        for n in self.n_values:
+            yield n, self[n]
+
+    # -- construction sets ------------------------------------------------------------------
+    def _region_geometry(self, b: int, lev: int) -> BaseGeometry:
+        ankle = self._data["ankle"][b]
+        if self._data["captured"][b]:
+            return self._disk(b)
+        p = self._pieces
+        rho = float(self._data["rho"][b, lev])
+        if rho <= 0.0:
+            keep = np.nonzero(p.seg_keep[b, lev])[0]
+            if len(keep) == 0:
+                return Polygon()
+            j = keep[0]
+            a, c = p.seg_a[b, lev, j] + ankle, p.seg_b[b, lev, j] + ankle
+            return LineString([a, c]) if np.linalg.norm(c - a) > 0 else Point(a)
+        pts = ag.boundary_points(p, b, lev, self.chord_tol)
+        if len(pts) < 3:
+            return Polygon()
+        hull = MultiPoint(pts + ankle).convex_hull
+        return hull if isinstance(hull, Polygon) else Polygon()
+
+    def _disk(self, b: int) -> Polygon:
+        c = self._data["ankle"][b]
+        th = ag.arc_samples(0.0, 2 * math.pi, self.model.l_max, self.chord_tol)[:-1]
+        return Polygon(c + self.model.l_max * np.stack([np.cos(th), np.sin(th)], -1))
+
+    @property
+    def step_circle(self) -> Any:
+        """Disk of reachable step locations, radius l_max about the ankle (Sec. 5.2)."""
+        return self._per_state(self._disk)
+
+    def _per_state(self, fn: Any) -> Any:
+        if self.shape == ():
+            return fn(0)
+        out = np.empty(self.shape, dtype=object)
+        for idx in np.ndindex(*self.shape):
+            out[idx] = fn(self._flat(idx))
+        return out
+
+    def _region_a(self, b: int) -> BaseGeometry:
+        a = self._data["region_a"][b]
+        if self._data["captured"][b]:
+            return Polygon()
+        if self.model.foot_or_none is None or self._data["k"][b] == 0:
+            return Point(a[0])
+        return Polygon(a)
+
+    def _region_b(self, b: int) -> BaseGeometry:
+        ra = self._region_a(b)
+        d = float(self._data["delta"][b])
+        if d <= 0 or ra.is_empty:
+            return ra
+        return ra.buffer(d, quad_segs=max(8, int(math.ceil(math.pi / 2 / math.acos(max(0.0, 1 - self.chord_tol / d))))))
+
+    @property
+    def region_a(self) -> Any:
+        """Effective ICPs reachable at the earliest step time without the lunge (Fig. 8), shapely."""
+        return self._per_state(self._region_a)
+
+    @property
+    def region_b(self) -> Any:
+        """Region A offset by the lunge's reach (Fig. 11, region B), shapely."""
+        return self._per_state(self._region_b)
+
+    @property
+    def region_c(self) -> Any:
+        """Reachable effective ICPs before the step, clipped to the step circle (Fig. 11, region C)."""
+        return self._per_state(lambda b: self._region_geometry(b, 0) if not self._data["captured"][b] else self._disk(b))
+
+    @property
+    def captured(self) -> Any:
+        """Whether the state is 0-step capturable (then every region is the whole step disk)."""
+        c = self._data["captured"].reshape(self.shape)
+        return bool(c) if c.ndim == 0 else c
+
+    @property
+    def icp(self) -> np.ndarray:
+        """The ICP of the state (m), eq. (8)."""
+        return self.state.com + self.state.com_velocity / self.model.omega0
+
+    @property
+    def effective_icp(self) -> np.ndarray:
+        """The ICP minus the remaining effect of a lunge in progress (m)."""
+        return self._data["xi"].reshape(self.shape + (2,)) + 0.0
+
+    @property
+    def offsets(self) -> np.ndarray:
+        """Offset of region C for each N: d_{N-1} of the model without lunge (m)."""
+        return np.array([self.model._d_no_lunge(n - 1) for n in self.n_values])
+
+    @property
+    def steps_to_capture(self) -> Any:
+        return self.model.steps_to_capture(self.state)
+
+    # -- output ----------------------------------------------------------------------------
+    def plot(self, ax: Any = None, **kwargs: Any) -> Any:
+        """Draw the regions as in the paper's Figures 6, 8 and 11 (matplotlib axes)."""
+        from .plotting import plot_regions
+
+        return plot_regions(self, ax=ax, **kwargs)
+
+    def to_geojson(self, index: Any = ()) -> dict[str, Any]:
+        """GeoJSON FeatureCollection: one feature per N with its exact margin (m²)."""
+        feats = []
+        b = self._flat(index)
+        for lev, n in enumerate(self.n_values):
+            geom = self.geometry(n, index)
+            feats.append({"type": "Feature", "geometry": shapely.geometry.mapping(geom) if not geom.is_empty else None,
+                          "properties": {"n": "inf" if math.isinf(n) else int(n),
+                                         "margin": float(self.margins.reshape(-1, len(self.n_values))[b, lev])}})
+        return {"type": "FeatureCollection", "features": feats}
+
+    def __repr__(self) -> str:
+        if self.shape:
+            return f"CaptureRegions({self.model.name}, batch {self.shape}, n_values={self.n_values})"
+        ms = ", ".join(f"{'inf' if math.isinf(n) else int(n)}: {m:.4g}" for n, m in zip(self.n_values, self.margins))
+        return f"CaptureRegions({self.model.name}, margins m^2 {{{ms}}})"
+
+
+def capture_regions(model: GaitModel, state: State, n_max: int = 4, *, footholds: Any = None,
+                    chord_tol: float | None = None) -> CaptureRegions:
+    """N-step capture regions of ``state`` for N = 1 … ``n_max`` and ∞.
+
+    Parameters
+    ----------
+    model : GaitModel
+    state : State
+        A state or an array of states (world frame, SI).
+    n_max : int
+        Largest finite N, >= 1.
+    footholds : shapely Polygon/MultiPolygon or sequence of them, optional
+        Allowed stepping areas (Fig. 2c); every region is intersected with their union.
+    chord_tol : float, optional
+        Chord tolerance of the display polygons (m), default ``1e-4 * l_max``.
+
+    Returns
+    -------
+    CaptureRegions
+    """
+    n_values = _n_values(n_max)
+    if chord_tol is None:
+        chord_tol = 1e-4 * model.l_max
+    else:
+        from . import _validate as v
+
+        chord_tol = v.scalar("chord_tol", chord_tol, unit="m", positive=True)
+    holds = _footholds.as_geometry(footholds)
+    d_off = np.array([model._d_no_lunge(n - 1) for n in n_values])
+    window = model.l_max + model.r_max + float(d_off[-1])
+    w = model._wedge(state, window=window)
+    delta = w["delta"]
+    rho = np.concatenate([delta[:, None], delta[:, None] + d_off[None, :]], axis=1)  # level 0: region C
+    poly = w["wedge"] - w["ankle"][:, None, :]
+    radius = np.full(len(delta), model.l_max)
+    p = ag.pieces(poly, rho, radius)
+    area = ag.area(p)[:, 1:]
+    area = np.where(w["captured"][:, None], math.pi * model.l_max**2, area)
+    data = dict(w)
+    data["rho"] = rho
+    if holds is not None:
+        area = _footholds.clipped_areas(p, data, holds, model.l_max)[:, 1:]
+    return CaptureRegions(model, state, n_values, data, p, area, float(chord_tol), holds)
