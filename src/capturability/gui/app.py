@@ -1,0 +1,571 @@
+"""The capture-region explorer page (Panel + Bokeh), one :class:`ExplorerApp` per browser session.
+
+Everything the paper's Matlab GUI (Multimedia Extension 1) did: the four models, a
+real-time animated simulation with start / pause / reset and speed, clicking the next
+step, setting the CoP (Shift-, Ctrl- or Alt-click in the foot), the single lunge, the
+options "optimal CoP placement", "optimal foot orientation" and "automatic capture", and
+the live N-step capture regions (N = 1 … 4, ∞) with the ICP, CoP, CMP and CoM. Beyond it:
+parameters in physical units with presets, dragging the CoM and its velocity arrow,
+pushes, a panel of d_N and margins, stepping stones, PNG/SVG/JSON export, loading a state
+and a shareable URL.
+"""
+
+from __future__ import annotations
+
+import html
+import io
+import json
+import math
+import time
+from typing import Any, cast
+from urllib.parse import urlencode
+
+import numpy as np
+import panel as pn
+from bokeh.events import Tap
+from bokeh.models import ColumnDataSource, HoverTool, PointDrawTool, Range1d
+from bokeh.models.annotations import Arrow as _Arrow
+from bokeh.models.annotations import Legend as _Legend
+from bokeh.models.annotations import LegendItem as _LegendItem
+from bokeh.models.annotations.arrows import NormalHead
+from bokeh.plotting import figure
+
+from ..errors import CapturabilityError, LungeConstraintError
+from .engine import MODEL_LABELS, PRESETS, Explorer, Parameters, flags_of_kind, kind_from_flags
+from .export import REGION_COLORS, icp_line, render_view
+from .regions_layer import N_VALUES, n_label
+
+__all__ = ["ExplorerApp", "create_app"]
+
+# Bokeh's type stubs are stricter than its runtime (renderer lists, padding); these are untyped aliases
+Arrow: Any = _Arrow
+Legend: Any = _Legend
+LegendItem: Any = _LegendItem
+
+FRAME_PERIOD_MS = 30  # animation period (33 frames per second)
+PLOT_SIZE = 620
+HELP = "Click in the plot to choose the next step (inside the dashed step circle); Shift-click in the foot sets the CoP."
+KEY = {1: "1", 2: "2", 3: "3", 4: "4", math.inf: "inf"}
+STYLE = """
+.cap-info table {border-collapse: collapse; font-size: 13px;}
+.cap-info td, .cap-info th {padding: 2px 8px; border-bottom: 1px solid #ddd; text-align: right;}
+.cap-info th {background: #f3f3f3;}
+"""
+
+
+def _fmt(x: float, nd: int = 4) -> str:
+    return f"{x:.{nd}f}"
+
+
+class ExplorerApp:
+    """The widgets, the plot and the callbacks of one session.
+
+    Parameters
+    ----------
+    query : mapping, optional
+        The page's URL query (``pn.state.session_args``); holds the model, the parameters,
+        the state and the footholds (see :meth:`Explorer.from_query`). A malformed query is
+        reported in the page and the defaults are used.
+    """
+
+    def __init__(self, query: dict[str, Any] | None = None) -> None:
+        self.error_text = ""
+        try:
+            self.ex = Explorer.from_query(query or {})
+        except (CapturabilityError, ValueError, TypeError) as exc:
+            self.ex = Explorer()
+            self.error_text = f"Could not use the URL: {exc}. Showing the default view instead."
+        self.running = False
+        self._last_tick = 0.0
+        self._cb: Any = None
+        self._syncing = False
+        self.frames = 0
+        self._build_plot()
+        self._build_widgets()
+        self.redraw(update_url=False)
+        self.w_share.value = "?" + urlencode(self.ex.to_query())
+
+    # ------------------------------------------------------------------ plot
+    def _build_plot(self) -> None:
+        ex = self.ex
+        span = 1.6 * ex.model.l_max + ex.model.z0 * 0.2
+        cx, cy = float(ex.sim.ankle[0]), float(ex.sim.ankle[1])
+        self.x_range = Range1d(start=cx - span, end=cx + span, name="x_range")
+        self.y_range = Range1d(start=cy - span, end=cy + span, name="y_range")
+        p = figure(frame_width=PLOT_SIZE, frame_height=PLOT_SIZE, x_range=self.x_range, y_range=self.y_range,
+                   tools="pan,wheel_zoom,reset", toolbar_location="above", title="N-step capture regions",
+                   x_axis_label="x (m)", y_axis_label="y (m)", name="plot")
+        cast(Any, p.title).text_font_size = "14px"
+        self.src: dict[str, ColumnDataSource] = {}
+
+        def src(name: str, **cols: Any) -> ColumnDataSource:
+            s = ColumnDataSource(data=cols, name=name)
+            self.src[name] = s
+            return s
+
+        items: list[LegendItem] = []
+        region_items: list[LegendItem] = []
+        self.stones_r = p.patches("xs", "ys", source=src("footholds", xs=[], ys=[]), fill_color="#d9c8a9",
+                                  line_color="#8c6d46", fill_alpha=0.9)
+        items.append(LegendItem(label="stepping stones", renderers=[self.stones_r]))
+        for n in reversed(N_VALUES):
+            col = REGION_COLORS[n]
+            r = p.multi_polygons("xs", "ys", source=src(f"region_{KEY[n]}", xs=[], ys=[]), fill_color=col, fill_alpha=0.85,
+                                 line_color="#08306b", line_width=0.6)
+            rl = p.multi_line("xs", "ys", source=src(f"region_line_{KEY[n]}", xs=[], ys=[]), line_color=col, line_width=5)
+            region_items.insert(0, LegendItem(label=f"{n_label(n)}-step region", renderers=[r, rl]))
+        items = region_items + items
+        fp = p.patches("xs", "ys", source=src("footprints", xs=[], ys=[]), fill_color="#bdbdbd", line_color="#636363", fill_alpha=0.6)
+        fpp = p.scatter("x", "y", source=src("footprint_points", x=[], y=[]), size=6, color="#636363")
+        items.append(LegendItem(label="earlier footprints", renderers=[fp, fpp]))
+        foot = p.patch("x", "y", source=src("foot", x=[], y=[]), fill_color="#ffffff", fill_alpha=0.35, line_color="black", line_width=2)
+        items.append(LegendItem(label="stance foot", renderers=[foot]))
+        circ = p.circle("x", "y", radius="r", source=src("step_circle", x=[], y=[], r=[]), fill_alpha=0, line_dash="dashed",
+                        line_color="#444444", line_width=1.2)
+        items.append(LegendItem(label="step circle (l_max)", renderers=[circ]))
+        trail = p.line("x", "y", source=src("trail", x=[], y=[]), line_color="#7a0177", line_width=1.5)
+        items.append(LegendItem(label="CoM trajectory", renderers=[trail]))
+        il = p.line("x", "y", source=src("icp_line", x=[], y=[]), line_color="#e6550d", line_dash="dotted", line_width=1.5)
+        items.append(LegendItem(label="ICP line", renderers=[il]))
+        self.arrow = Arrow(end=NormalHead(size=10, fill_color="black"), line_width=2,
+                           source=src("velocity", x0=[], y0=[], x1=[], y1=[]), x_start="x0", y_start="y0", x_end="x1", y_end="y1")
+        p.add_layout(self.arrow)
+        pend = p.scatter("x", "y", source=src("pending", x=[], y=[]), marker="circle_cross", size=16, fill_alpha=0,
+                         line_color="#d95f0e", line_width=2)
+        items.append(LegendItem(label="next step", renderers=[pend]))
+        cop = p.scatter("x", "y", source=src("cop", x=[], y=[]), marker="square", size=10, color="#31a354")
+        cmp = p.scatter("x", "y", source=src("cmp", x=[], y=[]), marker="triangle", size=11, color="#de2d26")
+        icp = p.scatter("x", "y", source=src("icp", x=[], y=[]), marker="x", size=14, line_width=3, color="#e6550d")
+        com = p.scatter("x", "y", source=src("com", x=[], y=[]), marker="circle", size=13, color="black")
+        items += [LegendItem(label="CoP", renderers=[cop]), LegendItem(label="CMP", renderers=[cmp]),
+                  LegendItem(label="ICP", renderers=[icp]), LegendItem(label="CoM, velocity/ω₀ (drag)", renderers=[com])]
+        # drag handles: the CoM and the tip of the velocity arrow (CoM + velocity/omega0 = the ICP)
+        self.handles = src("handles", x=[], y=[])
+        hr: Any = p.scatter("x", "y", source=self.handles, size=18, fill_alpha=0.0, line_color="#555555", line_dash="dotted")
+        self.drag_tool = PointDrawTool(renderers=[hr], add=False, drag=True, description="Drag the CoM and its velocity arrow")
+        markers: list[Any] = [com, icp, cop, cmp]
+        p.add_tools(self.drag_tool, HoverTool(renderers=markers, tooltips=[("", "$name"), ("(x, y)", "(@x{0.000}, @y{0.000}) m")]))
+        for rr, nm in zip(markers, ("CoM", "ICP", "CoP", "CMP"), strict=True):
+            rr.name = nm
+        self.handles.on_change("data", self._on_drag)
+        legend = Legend(items=items, location="top_left", label_text_font_size="11px", background_fill_alpha=0.8,
+                        spacing=0, padding=4, glyph_height=14, glyph_width=18)
+        p.add_layout(legend, "right")
+        p.on_event(Tap, self._on_tap)
+        self.plot = p
+
+    # ------------------------------------------------------------------ widgets
+    def _build_widgets(self) -> None:
+        ex = self.ex
+        foot, rm = flags_of_kind(ex.kind)
+        self.w_foot = pn.widgets.Checkbox(name="enable foot", value=foot)
+        self.w_rm = pn.widgets.Checkbox(name="enable reaction mass", value=rm)
+        self.w_model_label = pn.pane.HTML(self._model_html(), margin=(0, 10))
+        self.w_foot.param.watch(self._on_model, "value")
+        self.w_rm.param.watch(self._on_model, "value")
+
+        self.w_start = pn.widgets.Toggle(name="▶ Start", value=False, button_type="success", width=100)
+        self.w_start.param.watch(self._on_start, "value")
+        self.w_reset = pn.widgets.Button(name="⟲ Reset", button_type="default", width=100)
+        self.w_reset.on_click(lambda e: self._do(self.ex.reset))
+        self.w_speed = pn.widgets.FloatSlider(name="speed (× real time)", start=0.05, end=2.0, step=0.05, value=1.0, width=280)
+        self.w_speed.param.watch(lambda e: setattr(self.ex.options, "speed", float(e.new)), "value")
+        self.w_clock = pn.pane.HTML("", margin=(0, 10), name="clock")
+
+        self.w_mode = pn.widgets.RadioButtonGroup(name="click sets", options=["step", "CoP", "stone"], value="step",
+                                                  button_type="primary", button_style="outline", width=280)
+        self.w_stone_size = pn.widgets.FloatInput(name="stone size (m)", value=round(0.25 * ex.model.l_max, 4), step=0.01, start=1e-3, width=130)
+
+        self.w_lunge = pn.widgets.Button(name="Lunge", button_type="warning", width=100)
+        self.w_lunge.on_click(lambda e: self._do(self.ex.start_lunge))
+        self.w_lunge_angle = pn.widgets.FloatSlider(name="lunge angle (rad)", start=0.0, end=round(2 * math.pi, 4), step=0.01,
+                                                    value=0.0, width=280)
+        self.w_lunge_angle.param.watch(lambda e: self._set_option("lunge_angle", float(e.new)), "value")
+        self.w_opt_lunge = pn.widgets.Checkbox(name="optimal lunge angle", value=ex.options.optimal_lunge)
+        self.w_opt_lunge.param.watch(lambda e: self._set_option("optimal_lunge", bool(e.new)), "value")
+
+        self.w_opt_cop = pn.widgets.Checkbox(name="optimal CoP placement", value=ex.options.optimal_cop)
+        self.w_opt_cop.param.watch(lambda e: self._set_option("optimal_cop", bool(e.new)), "value")
+        self.w_opt_yaw = pn.widgets.Checkbox(name="optimal foot orientation", value=ex.options.optimal_yaw)
+        self.w_opt_yaw.param.watch(lambda e: self._set_option("optimal_yaw", bool(e.new)), "value")
+        self.w_auto = pn.widgets.Checkbox(name="automatic capture", value=ex.options.auto_capture)
+        self.w_auto.param.watch(lambda e: self._set_option("auto_capture", bool(e.new)), "value")
+
+        self.w_push_dir = pn.widgets.FloatSlider(name="push direction (rad)", start=0.0, end=round(2 * math.pi, 4), step=0.01, value=0.0, width=280)
+        self.w_push_mag = pn.widgets.FloatInput(name="push impulse (N s)", value=round(0.2 * ex.model.mass_value * ex.model.z0 * ex.omega0, 4),
+                                                step=0.1, start=0.0, width=130)
+        self.w_push = pn.widgets.Button(name="Push", button_type="danger", width=100)
+        self.w_push.on_click(lambda e: self._do(lambda: self.ex.push(float(self.w_push_dir.value or 0.0), float(self.w_push_mag.value or 0.0))))
+
+        # parameters (physical units)
+        self.w_preset = pn.widgets.Select(name="preset", options=list(PRESETS), value=ex.params.preset, width=280)
+        self.w_preset.param.watch(self._on_preset, "value")
+        self.w_params: dict[str, pn.widgets.FloatInput] = {}
+        labels = {"z0": "z0 CoM height (m)", "l_max": "l_max max step length (m)", "dt_step": "Δt_s min step time (s)",
+                  "g": "g gravity (m/s²)", "r_max": "r_max foot size (m)", "mass": "m mass (kg)",
+                  "inertia": "J inertia (kg m²)", "theta_max": "θ_max angle limit (rad)", "tau_hip_max": "τ_hip,max torque (N m)"}
+        for k, lab in labels.items():
+            self.w_params[k] = pn.widgets.FloatInput(name=lab, value=round(float(getattr(ex.params, k)), 6), step=0.01, width=135)
+        self.w_long = pn.widgets.Checkbox(name="allow_long_lunge (lunge may outlast Δt_s)", value=ex.params.allow_long_lunge)
+        self.w_apply = pn.widgets.Button(name="Apply parameters", button_type="primary", width=160)
+        self.w_apply.on_click(lambda e: self._on_apply())
+
+        # footholds, export, load
+        self.w_use_stones = pn.widgets.Checkbox(name="clip regions to stepping stones", value=ex.options.use_footholds)
+        self.w_use_stones.param.watch(lambda e: self._set_option("use_footholds", bool(e.new)), "value")
+        self.w_clear_stones = pn.widgets.Button(name="Clear stones", width=110)
+        self.w_clear_stones.on_click(lambda e: self._do(self.ex.footholds.clear))
+        self.w_load_stones = pn.widgets.FileInput(accept=".json", name="load stones (JSON)", width=280)
+        self.w_load_stones.param.watch(self._on_load_stones, "value")
+        self.w_png = pn.widgets.FileDownload(callback=lambda: self._export("png"), filename="capture_regions.png",
+                                             label="PNG", button_type="light", width=85, embed=False)
+        self.w_svg = pn.widgets.FileDownload(callback=lambda: self._export("svg"), filename="capture_regions.svg",
+                                             label="SVG", button_type="light", width=85, embed=False)
+        self.w_json = pn.widgets.FileDownload(callback=self._export_json, filename="capturability_state.json",
+                                              label="state JSON", button_type="light", width=100, embed=False)
+        self.w_load = pn.widgets.FileInput(accept=".json", name="load state (JSON)", width=280)
+        self.w_load.param.watch(self._on_load_state, "value")
+        self.w_share = pn.widgets.TextInput(name="share this view (URL query)", value="", width=600, disabled=False)
+
+        self.w_error = pn.pane.Alert(self.error_text, alert_type="danger", visible=bool(self.error_text), width=620, name="error")
+        self.w_hint = pn.pane.Alert(HELP, alert_type="info", visible=True, width=620, height=52, name="hint", margin=(0, 10))
+        self.w_info = pn.pane.HTML("", width=620, css_classes=["cap-info"], stylesheets=[STYLE], name="info")
+
+        sidebar = pn.Column(
+            pn.pane.Markdown("### Model"), self.w_foot, self.w_rm, self.w_model_label,
+            pn.pane.Markdown("### Simulation"), pn.Row(self.w_start, self.w_reset), self.w_speed, self.w_clock,
+            pn.pane.Markdown("Click in the plot sets:"), self.w_mode,
+            pn.pane.Markdown("Shift-, Ctrl- or Alt-click inside the foot sets the CoP.", styles={"font-size": "12px"}),
+            pn.pane.Markdown("### Lunge"), pn.Row(self.w_lunge, self.w_opt_lunge), self.w_lunge_angle,
+            pn.pane.Markdown("### Options"), self.w_opt_cop, self.w_opt_yaw, self.w_auto,
+            pn.pane.Markdown("### Push"), self.w_push_dir, pn.Row(self.w_push_mag, self.w_push),
+            width=320)
+        params_col = pn.Column(
+            pn.pane.Markdown("### Parameters (physical units)"), self.w_preset,
+            pn.GridBox(*self.w_params.values(), ncols=2), self.w_long, self.w_apply,
+            pn.pane.Markdown("### Stepping stones"), self.w_use_stones, pn.Row(self.w_stone_size, self.w_clear_stones),
+            self.w_load_stones,
+            pn.pane.Markdown("### Export / load"), pn.Row(self.w_png, self.w_svg, self.w_json), self.w_load,
+            width=320)
+        main = pn.Column(pn.pane.Markdown("## Capture-region explorer (Koolen et al. 2012)"), self.w_error, self.w_hint,
+                         self.plot, self.w_info, self.w_share)
+        self.layout = pn.Row(sidebar, main, params_col, name="capturability explorer")
+
+    # ------------------------------------------------------------------ callbacks
+    def _model_html(self) -> str:
+        ex = self.ex
+        return f'<span id="model-name" data-kind="{ex.kind}">model: <b>{html.escape(MODEL_LABELS[ex.kind])}</b></span>'
+
+    def _show_error(self, msg: str) -> None:
+        self.w_error.object = msg
+        self.w_error.visible = bool(msg)
+
+    def _do(self, fn: Any) -> None:
+        try:
+            fn()
+        except (CapturabilityError, ValueError, TypeError) as exc:
+            self._show_error(str(exc))
+            return
+        self.redraw()
+
+    def _set_option(self, name: str, value: Any) -> None:
+        if self._syncing:
+            return
+        setattr(self.ex.options, name, value)
+        if name in ("optimal_cop", "auto_capture"):
+            self.ex._apply_optimal_cop()
+        self.redraw()
+
+    def _on_model(self, _event: Any) -> None:
+        if self._syncing:
+            return
+        kind = kind_from_flags(self.w_foot.value, self.w_rm.value)
+        try:
+            self.ex.set_model(kind)
+        except (CapturabilityError, ValueError, TypeError) as exc:
+            self._show_error(self._explain(exc))
+            return
+        self._show_error("")
+        self.w_model_label.object = self._model_html()
+        self.redraw()
+
+    def _explain(self, exc: Exception) -> str:
+        msg = str(exc)
+        if isinstance(exc, LungeConstraintError):
+            msg = "Lunge constraint violated: " + msg + " Tick “allow_long_lunge” and apply to accept it."
+        return msg
+
+    def _on_start(self, event: Any) -> None:
+        self.running = bool(event.new)
+        self.w_start.name = "❚❚ Pause" if self.running else "▶ Start"
+        if self.running:
+            if self.ex.sim.fell:
+                self.ex.reset()
+            self._last_tick = time.perf_counter()
+            if self._cb is None:
+                self._cb = pn.state.add_periodic_callback(self._tick, period=FRAME_PERIOD_MS)
+        else:
+            if self._cb is not None:
+                self._cb.stop()
+                self._cb = None
+            self.redraw()
+
+    def _tick(self) -> None:
+        now = time.perf_counter()
+        dt = min(now - self._last_tick, 0.1) * float(self.ex.options.speed)
+        self._last_tick = now
+        try:
+            self.ex.advance(dt)
+        except (CapturabilityError, ValueError, TypeError) as exc:
+            self._show_error(str(exc))
+            self.w_start.value = False
+            return
+        self.frames += 1
+        if self.ex.sim.fell:
+            self.ex.message = "The CoM fell far from the stance foot: simulation paused (Reset or Start restarts)."
+            self.w_start.value = False
+        self.redraw(update_url=False)
+
+    def _on_tap(self, event: Any) -> None:
+        mods = event.modifiers or {}
+        p = (float(event.x), float(event.y))
+        mode = self.w_mode.value
+        if any(mods.get(k) for k in ("shift", "ctrl", "alt")) or mode == "CoP":
+            self.ex.set_cop(p)
+        elif mode == "stone":
+            h = max(float(self.w_stone_size.value or 0.1), 1e-3) / 2
+            self.ex.add_foothold([(p[0] - h, p[1] - h), (p[0] + h, p[1] - h), (p[0] + h, p[1] + h), (p[0] - h, p[1] + h)])
+            self.ex.message = f"Stepping stone added at ({p[0]:.3f}, {p[1]:.3f})."
+        else:
+            self.ex.request_step(p)
+        self.redraw()
+
+    def _on_drag(self, _attr: str, _old: Any, new: Any) -> None:
+        if self._syncing:
+            return
+        xs, ys = list(new.get("x", [])), list(new.get("y", []))
+        if len(xs) != 2 or len(ys) != 2:
+            return
+        com = np.array([xs[0], ys[0]], dtype=float)
+        tip = np.array([xs[1], ys[1]], dtype=float)
+        if not np.all(np.isfinite(com)) or not np.all(np.isfinite(tip)):
+            return
+        old_com = self.ex.sim.com
+        old_icp = self.ex.icp()
+        if np.allclose(com, old_com) and np.allclose(tip, old_icp):
+            return
+        if not np.allclose(com, old_com) and np.allclose(tip, old_icp):
+            tip = tip + (com - old_com)  # dragging the CoM carries its velocity arrow along
+        self.ex.set_com(com, (tip - com) * self.ex.omega0)
+        self.ex.message = f"CoM set to ({com[0]:.3f}, {com[1]:.3f}) m, velocity ({(tip - com)[0] * self.ex.omega0:.3f}, " \
+                          f"{(tip - com)[1] * self.ex.omega0:.3f}) m/s."
+        self.redraw()
+
+    def _on_preset(self, event: Any) -> None:
+        if self._syncing:
+            return
+        params = Parameters.from_preset(event.new)
+        try:
+            new = Explorer(params, self.ex.kind)
+            new.options = self.ex.options
+            new.reset()
+            self.ex = new
+        except (CapturabilityError, ValueError, TypeError) as exc:
+            self._show_error(self._explain(exc))
+            return
+        self._sync_widgets()
+        self._recentre()
+        self._show_error("")
+        self.redraw()
+
+
+    def _on_apply(self) -> None:
+        cur = self.ex.params
+        # keep the exact value of a parameter whose (rounded) field was not edited
+        vals: dict[str, Any] = {k: (getattr(cur, k) if w.value == round(float(getattr(cur, k)), 6) else w.value)
+                                for k, w in self.w_params.items()}
+        vals["allow_long_lunge"] = bool(self.w_long.value)
+        vals["preset"] = self.w_preset.value
+        try:
+            params = Parameters.from_dict(vals, base=self.ex.params)
+            self.ex.set_params(params)
+        except (CapturabilityError, ValueError, TypeError) as exc:
+            self._show_error(self._explain(exc))
+            return
+        self._show_error("")
+        self.ex.message = "Parameters applied."
+        self.redraw()
+
+    def _on_load_stones(self, event: Any) -> None:
+        if not event.new:
+            return
+        try:
+            data = json.loads(bytes(event.new).decode("utf-8"))
+            if isinstance(data, dict):
+                data = data.get("footholds", data.get("stones"))
+            if not isinstance(data, list):
+                raise ValueError("a stones file holds a list of polygons [[x, y], ...] (m) or {\"footholds\": [...]}")
+            stones = []
+            for poly in data:
+                before = len(self.ex.footholds)
+                self.ex.add_foothold(poly)
+                stones.append(self.ex.footholds.pop(before))
+        except (CapturabilityError, ValueError, TypeError, UnicodeDecodeError) as exc:
+            self._show_error(f"Could not load the stepping stones: {exc}")
+            return
+        self.ex.footholds.extend(stones)
+        self.ex.message = f"{len(stones)} stepping stones loaded."
+        self._show_error("")
+        self.redraw()
+
+    def _on_load_state(self, event: Any) -> None:
+        if not event.new:
+            return
+        try:
+            data = json.loads(bytes(event.new).decode("utf-8"))
+            self.ex.load_dict(data)
+        except (CapturabilityError, ValueError, TypeError, UnicodeDecodeError) as exc:
+            self._show_error(f"Could not load the state: {exc}")
+            return
+        self._show_error("")
+        self.ex.message = "State loaded."
+        self._sync_widgets()
+        self._recentre()
+        self.redraw()
+
+    def _sync_widgets(self) -> None:
+        ex = self.ex
+        self._syncing = True
+        try:
+            foot, rm = flags_of_kind(ex.kind)
+            self.w_foot.value, self.w_rm.value = foot, rm
+            self.w_preset.value = ex.params.preset
+            for k, w in self.w_params.items():
+                w.value = round(float(getattr(ex.params, k)), 6)
+            self.w_long.value = ex.params.allow_long_lunge
+            self.w_opt_cop.value, self.w_opt_yaw.value = ex.options.optimal_cop, ex.options.optimal_yaw
+            self.w_auto.value, self.w_opt_lunge.value = ex.options.auto_capture, ex.options.optimal_lunge
+            self.w_model_label.object = self._model_html()
+        finally:
+            self._syncing = False
+
+    def _recentre(self) -> None:
+        span = 1.6 * self.ex.model.l_max + self.ex.model.z0 * 0.2
+        cx, cy = float(self.ex.sim.ankle[0]), float(self.ex.sim.ankle[1])
+        self.x_range.update(start=cx - span, end=cx + span)
+        self.y_range.update(start=cy - span, end=cy + span)
+
+    def _export(self, fmt: str) -> io.BytesIO:
+        xr = (float(cast(float, self.x_range.start)), float(cast(float, self.x_range.end)))
+        yr = (float(cast(float, self.y_range.start)), float(cast(float, self.y_range.end)))
+        data = render_view(self.ex, xr, yr, fmt)
+        return io.BytesIO(data)
+
+    def _export_json(self) -> io.BytesIO:
+        return io.BytesIO(self.ex.to_json().encode("utf-8"))
+
+    # ------------------------------------------------------------------ drawing
+    def redraw(self, update_url: bool = True) -> None:
+        """Push the current simulation state to the plot and the panels."""
+        ex = self.ex
+        R = ex.regions()
+        data: dict[str, dict[str, Any]] = {}
+        for n in N_VALUES:
+            polys = R.polygons.get(n, [])
+            data[f"region_{KEY[n]}"] = {"xs": [[[list(r[0]) for r in poly] for poly in polys]] if polys else [],
+                                        "ys": [[[list(r[1]) for r in poly] for poly in polys]] if polys else []}
+            lines = R.lines.get(n, [])
+            data[f"region_line_{KEY[n]}"] = {"xs": [ln[0] for ln in lines], "ys": [ln[1] for ln in lines]}
+        data["footholds"] = {"xs": [p[:, 0].tolist() for p in ex.footholds], "ys": [p[:, 1].tolist() for p in ex.footholds]}
+        fps = [ex.foot_world(a, y) for a, y in ex.sim.footprints]
+        data["footprints"] = {"xs": [f[:, 0].tolist() for f in fps if len(f) > 1], "ys": [f[:, 1].tolist() for f in fps if len(f) > 1]}
+        data["footprint_points"] = {"x": [float(f[0, 0]) for f in fps if len(f) == 1], "y": [float(f[0, 1]) for f in fps if len(f) == 1]}
+        fw = ex.foot_world()
+        data["foot"] = {"x": fw[:, 0].tolist(), "y": fw[:, 1].tolist()} if len(fw) > 1 else {"x": [], "y": []}
+        a = ex.sim.ankle
+        data["step_circle"] = {"x": [float(a[0])], "y": [float(a[1])], "r": [ex.model.l_max]}
+        tr = ex.sim.trail
+        data["trail"] = {"x": [q[0] for q in tr], "y": [q[1] for q in tr]}
+        lx, ly = icp_line(ex)
+        data["icp_line"] = {"x": lx, "y": ly}
+        com, icp, cop, cmp = ex.sim.com, ex.icp(), ex.sim.cop, ex.cmp()
+        data["velocity"] = {"x0": [float(com[0])], "y0": [float(com[1])], "x1": [float(icp[0])], "y1": [float(icp[1])]}
+        pend = ex.sim.pending
+        data["pending"] = {"x": [float(pend[0])], "y": [float(pend[1])]} if pend is not None else {"x": [], "y": []}
+        for nm, pt in (("cop", cop), ("cmp", cmp), ("icp", icp), ("com", com)):
+            data[nm] = {"x": [float(pt[0])], "y": [float(pt[1])]}
+        data["handles"] = {"x": [float(com[0]), float(icp[0])], "y": [float(com[1]), float(icp[1])]}
+        doc = pn.state.curdoc
+        self._syncing = True
+        try:
+            if doc is not None and doc.session_context is not None:
+                with pn.io.hold(doc):
+                    self._apply(data, R)
+            else:
+                self._apply(data, R)
+        finally:
+            self._syncing = False
+        if update_url:
+            self._update_url()
+
+    def _apply(self, data: dict[str, dict[str, Any]], R: Any) -> None:
+        for name, d in data.items():
+            self.src[name].data = d
+        ex = self.ex
+        s = ex.sim
+        status = "falling" if s.fell else ("running" if self.running else "paused")
+        self.w_clock.object = (f'<span id="clock" data-time="{s.t:.6f}" data-stance="{s.stance}" data-frames="{self.frames}">'
+                               f"t = <b>{s.t:.2f} s</b> &nbsp; stance <b>{s.stance}</b> &nbsp; ({status})</span>")
+        self.w_lunge.disabled = not (ex.model.has_reaction_mass and s.lunge.status == "available")
+        self.w_lunge_angle.disabled = self.w_opt_lunge.value
+        self.w_info.object = self._info_html(R)
+        if ex.message:
+            self.w_hint.object = ex.message
+            self.w_hint.alert_type = "warning" if "refused" in ex.message else "info"
+        else:
+            self.w_hint.object = HELP
+            self.w_hint.alert_type = "info"
+
+    def _info_html(self, R: Any) -> str:
+        ex = self.ex
+        d_n, d_inf = ex.limits()
+        steps = ex.steps_needed()
+        steps_txt = "not capturable" if steps is None else ("∞" if steps == math.inf else str(steps))
+        icp = ex.icp()
+        dist = float(np.linalg.norm(icp - ex.sim.ankle))
+        head = "".join(f"<th>d<sub>{i}</sub></th>" for i in range(len(d_n))) + "<th>d<sub>∞</sub></th>"
+        row = "".join(f'<td id="d-{i}">{_fmt(d)}</td>' for i, d in enumerate(d_n)) + f'<td id="d-inf">{_fmt(d_inf)}</td>'
+        mhead = "".join(f"<th>N = {n_label(n)}</th>" for n in N_VALUES)
+        mrow = "".join(f'<td id="margin-{KEY[n]}" data-value="{R.margins.get(n, 0.0):.9g}">{R.margins.get(n, 0.0):.4f}</td>' for n in N_VALUES)
+        lunge = ex.sim.lunge.status if ex.model.has_reaction_mass else "—"
+        err = f'<div id="region-error" style="color:#b00">{html.escape(R.error)}</div>' if R.error else ""
+        return (f'<div><b>Capture limits</b> (m): <table><tr>{head}</tr><tr>{row}</tr></table>'
+                f'<b>Capturability margins</b> (region areas, m²): <table><tr>{mhead}</tr><tr>{mrow}</tr></table>'
+                f'<p>non-empty regions: <b id="region-count">{R.count}</b> &nbsp; steps needed: <b id="steps-needed">{steps_txt}</b>'
+                f' &nbsp; |ICP − ankle| = <span id="icp-distance">{dist:.4f}</span> m &nbsp; lunge: <span id="lunge-status">{lunge}</span></p>'
+                f'<p style="font-size:12px">CoM (<span id="com-pos">{ex.sim.com[0]:.4f}, {ex.sim.com[1]:.4f}</span>) m, '
+                f'velocity ({ex.sim.vel[0]:.4f}, {ex.sim.vel[1]:.4f}) m/s, ICP (<span id="icp-pos">{icp[0]:.4f}, {icp[1]:.4f}</span>) m, '
+                f'CoP (<span id="cop-pos">{ex.sim.cop[0]:.4f}, {ex.sim.cop[1]:.4f}</span>) m, '
+                f'ankle (<span id="ankle-pos">{ex.sim.ankle[0]:.4f}, {ex.sim.ankle[1]:.4f}</span>) m</p>{err}</div>')
+
+    def _update_url(self) -> None:
+        q = self.ex.to_query()
+        self.w_share.value = "?" + urlencode(q)
+        loc = pn.state.location
+        if loc is not None and pn.state.curdoc is not None and pn.state.curdoc.session_context is not None:
+            try:
+                loc.search = "?" + urlencode(q)
+            except Exception:  # the URL is a convenience; never let it break the page
+                pass
+
+    def servable(self) -> Any:
+        return self.layout
+
+
+def create_app() -> Any:
+    """Build one session's page (Panel calls this once per browser session)."""
+    args = pn.state.session_args if pn.state.curdoc is not None and pn.state.curdoc.session_context is not None else {}
+    app = ExplorerApp(dict(args))
+    if pn.state.curdoc is not None:
+        pn.state.curdoc.title = "capturability explorer"
+    return app.servable()

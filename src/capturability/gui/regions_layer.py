@@ -1,0 +1,108 @@
+"""The one place where the explorer gets its capture regions: :meth:`GaitModel.capture_regions`.
+
+The regions (shapely geometries from :mod:`capturability.regions`) are turned into plain
+coordinate lists that Bokeh's ``multi_polygons`` and ``multi_line`` glyphs (and matplotlib
+for the exports) draw directly.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..models import GaitModel
+from ..state import State
+
+__all__ = ["N_VALUES", "RegionView", "compute_regions", "n_label"]
+
+#: The regions shown: N = 1 … 4 and ∞.
+N_VALUES: tuple[float, ...] = (1, 2, 3, 4, math.inf)
+
+
+def n_label(n: float) -> str:
+    return "∞" if math.isinf(n) else str(int(n))
+
+
+@dataclass
+class RegionView:
+    """Capture regions ready to draw.
+
+    Attributes
+    ----------
+    polygons : dict
+        For each N, a list of polygons, each a list of rings (exterior first, then holes),
+        each ring a pair ``(xs, ys)`` of coordinate lists (m).
+    lines : dict
+        For each N, a list of ``(xs, ys)`` line pieces (the point-foot one-step region is a segment).
+    margins : dict
+        For each N, the region's area (m²), :meth:`CaptureRegions.margin`.
+    error : str
+        Why the regions could not be computed (empty when they were).
+    """
+
+    polygons: dict[float, list[list[tuple[list[float], list[float]]]]] = field(default_factory=dict)
+    lines: dict[float, list[tuple[list[float], list[float]]]] = field(default_factory=dict)
+    margins: dict[float, float] = field(default_factory=dict)
+    error: str = ""
+
+    def nonempty(self, n: float) -> bool:
+        return bool(self.polygons.get(n)) or bool(self.lines.get(n))
+
+    @property
+    def count(self) -> int:
+        """Number of non-empty regions among N = 1 … 4, ∞."""
+        return sum(self.nonempty(n) for n in N_VALUES)
+
+
+def _ring(coords: Any) -> tuple[list[float], list[float]]:
+    a = np.asarray(coords, dtype=float)
+    return a[:, 0].tolist(), a[:, 1].tolist()
+
+
+def _split(geom: Any, polys: list[list[tuple[list[float], list[float]]]], lines: list[tuple[list[float], list[float]]]) -> None:
+    if geom is None or geom.is_empty:
+        return
+    gt = geom.geom_type
+    if gt == "Polygon":
+        polys.append([_ring(geom.exterior.coords)] + [_ring(r.coords) for r in geom.interiors])
+    elif gt in ("LineString", "LinearRing"):
+        lines.append(_ring(geom.coords))
+    elif gt == "Point":
+        lines.append(([geom.x, geom.x], [geom.y, geom.y]))
+    elif hasattr(geom, "geoms"):
+        for g in geom.geoms:
+            _split(g, polys, lines)
+
+
+def footholds_geometry(footholds: list[np.ndarray] | None) -> Any:
+    """Stepping stones as a list of shapely polygons (or ``None``)."""
+    if not footholds:
+        return None
+    from shapely.geometry import Polygon
+
+    return [Polygon(p) for p in footholds]
+
+
+def compute_regions(model: GaitModel, state: State, footholds: list[np.ndarray] | None = None) -> RegionView:
+    """N-step capture regions (N = 1 … 4, ∞) of ``state``, clipped to ``footholds`` if given.
+
+    Uses :meth:`GaitModel.capture_regions` (Sec. 5.7, 6.6, 7.6). Failures are reported in
+    :attr:`RegionView.error` so that the page keeps working.
+    """
+    view = RegionView()
+    try:
+        regs = model.capture_regions(state, n_max=4, footholds=footholds_geometry(footholds))
+    except ImportError as exc:  # capturability.regions not installed in this checkout
+        view.error = f"capture regions unavailable: {exc}"
+        return view
+    for n in N_VALUES:
+        polys: list[list[tuple[list[float], list[float]]]] = []
+        lines: list[tuple[list[float], list[float]]] = []
+        _split(regs[n], polys, lines)
+        view.polygons[n] = polys
+        view.lines[n] = lines
+        view.margins[n] = float(regs.margin(n))
+    return view

@@ -1,0 +1,101 @@
+"""Serving the explorer: a Bokeh server (through Panel) with every resource served locally.
+
+All JavaScript and CSS (BokehJS, Panel's bundle) come from the server itself
+(``BOKEH_RESOURCES=server``, ``pn.config.inline``), so the page works without internet
+access and makes no request to any other host.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from typing import Any
+
+__all__ = ["DEFAULT_HOST", "DEFAULT_PORT", "free_port", "serve", "url_for"]
+
+DEFAULT_HOST = "127.0.0.1"
+DEFAULT_PORT = 5006
+APP_PATH = "explorer"
+
+
+def free_port(host: str = DEFAULT_HOST) -> int:
+    """A TCP port that is free on ``host`` right now."""
+    import socket
+
+    with socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind((host, 0))
+        return int(s.getsockname()[1])
+
+
+def url_for(host: str, port: int) -> str:
+    """The explorer's URL for a server listening on ``host:port``."""
+    shown = "127.0.0.1" if host in ("0.0.0.0", "") else host
+    if ":" in shown and not shown.startswith("["):
+        shown = f"[{shown}]"
+    return f"http://{shown}:{port}/{APP_PATH}"
+
+
+def _configure() -> Any:
+    os.environ["BOKEH_RESOURCES"] = "server"
+    import panel as pn
+
+    pn.config.param.update(inline=True)
+    pn.extension(inline=True, notifications=False)
+    return pn
+
+
+def serve(port: int = DEFAULT_PORT, host: str = DEFAULT_HOST, open_browser: bool = True, *,
+          start: bool = True, num_procs: int = 1, quiet: bool = False) -> Any:
+    """Start the explorer's server and print its URL.
+
+    Parameters
+    ----------
+    port : int
+        TCP port (0 picks a free one).
+    host : str
+        Interface to listen on (default loopback only).
+    open_browser : bool
+        Open the URL in the default web browser.
+    start : bool
+        Block and run the server's event loop (``False`` returns the started server, for tests).
+    num_procs : int
+        Worker processes (1: sessions share one process, each with its own state).
+    quiet : bool
+        Do not print the URL.
+
+    Returns
+    -------
+    The Bokeh server object (when ``start`` is false, or after it stops).
+    """
+    if not isinstance(port, int) or isinstance(port, bool) or not 0 <= port <= 65535:
+        raise ValueError(f"port must be an integer in 0..65535 (got {port!r})")
+    if not isinstance(host, str) or not host:
+        raise ValueError(f"host must be a host name or address (got {host!r})")
+    pn = _configure()
+    from .app import create_app
+
+    if port == 0:
+        port = free_port(host)
+    origins = [f"{h}:{port}" for h in ("127.0.0.1", "localhost", host)]
+    server = pn.serve({APP_PATH: create_app}, port=port, address=host, show=False, start=False,
+                      websocket_origin=origins, title="capturability explorer", num_procs=num_procs,
+                      check_unused_sessions=5000, unused_session_lifetime=30000)
+    url = url_for(host, port)
+    if not quiet:
+        print(f"capturability explorer running at {url}", flush=True)
+        print("press Ctrl-C to stop", file=sys.stderr, flush=True)
+    if open_browser:
+        import webbrowser
+
+        server.io_loop.add_callback(lambda: webbrowser.open_new_tab(url))
+    if start:
+        server.start()
+        try:
+            server.io_loop.start()
+        except KeyboardInterrupt:
+            pass
+        finally:
+            server.stop()
+        return server
+    server.start()
+    return server
