@@ -25,6 +25,11 @@ def rotation(yaw: Any) -> np.ndarray:
     return np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)
 
 
+def _cross2(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """z-component of the cross product of 2-D vectors (np.cross of 2-vectors is deprecated in NumPy 2)."""
+    return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]  # type: ignore[no-any-return]
+
+
 def _convex_hull(points: np.ndarray) -> np.ndarray:
     """Monotone-chain convex hull, CCW, without collinear points."""
     pts = np.unique(points, axis=0)
@@ -36,7 +41,7 @@ def _convex_hull(points: np.ndarray) -> np.ndarray:
     def half(seq: np.ndarray) -> list[np.ndarray]:
         h: list[np.ndarray] = []
         for p in seq:
-            while len(h) >= 2 and np.cross(h[-1] - h[-2], p - h[-2]) <= 0:
+            while len(h) >= 2 and _cross2(h[-1] - h[-2], p - h[-2]) <= 0:
                 h.pop()
             h.append(p)
         return h
@@ -90,7 +95,7 @@ class Foot:
         if area2 < 0:
             pts = pts[::-1].copy()
         e = np.roll(pts, -1, axis=0) - pts
-        turn = np.cross(e, np.roll(e, -1, axis=0))  # turn at vertex i+1
+        turn = _cross2(e, np.roll(e, -1, axis=0))  # turn at vertex i+1
         lens = np.linalg.norm(e, axis=1) * np.linalg.norm(np.roll(e, -1, axis=0), axis=1)
         if np.any(turn < -1e-12 * lens):
             bad = int(np.argmin(turn / lens)) + 1
@@ -105,7 +110,7 @@ class Foot:
             raise NonConvexFootError(
                 "vertices", f"vertices must form a simple (non-self-intersecting) polygon (edges turn {total / (2 * math.pi):.0f} times)")
         # ankle inside: origin to the left of (or on) every edge
-        cross = np.cross(e, -pts)
+        cross = _cross2(e, -pts)
         if np.any(cross < -1e-12 * scale * np.linalg.norm(e, axis=1)):
             raise NonConvexFootError(
                 "vertices", "vertices must enclose the ankle: the origin of the foot frame lies outside the foot polygon")
