@@ -8,6 +8,7 @@ exactly and checks every closed form numerically.
 from __future__ import annotations
 
 from . import dynamics, errors, presets, units
+from .controllers import CaptureRegionStepper, MinimumStepCapture
 from .dynamics import (
     com_evolution,
     equivalent_constant_cop,
@@ -28,11 +29,18 @@ from .models import (
     LIPMReactionMass,
     LIPMReactionMassPointFoot,
 )
+from .simulation import Action, Push, Trajectory, simulate
 from .state import Lunge, State
 
 __version__ = "0.1.0"
 
 __all__ = [
+    "Action",
+    "CaptureRegionStepper",
+    "MinimumStepCapture",
+    "Push",
+    "Trajectory",
+    "simulate",
     "INFINITE_STEPS",
     "NOT_CAPTURABLE",
     "CapturabilityError",
