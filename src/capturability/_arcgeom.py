@@ -51,8 +51,10 @@ class Pieces:
     arc_lo: np.ndarray  # (B, L, 2, m) absolute start angle of kept arc pieces (two per vertex arc)
     arc_hi: np.ndarray  # (B, L, 2, m)
     arc_keep: np.ndarray  # (B, L, 2, m)
-    entries: np.ndarray  # (B, L, K) crossing angles where dQ enters the disk (nan = none)
+    entries: np.ndarray  # (B, L, K) crossing angles where dQ enters the disk, in [0, 2 pi)
     exits: np.ndarray  # (B, L, K)
+    entry_mask: np.ndarray  # (B, L, K) which entries exist
+    exit_mask: np.ndarray  # (B, L, K)
     ref_angle: np.ndarray  # (B, L)
     ref_inside: np.ndarray  # (B, L) whether the circle point at ref_angle lies in Q
     radius: np.ndarray  # (B,) circle radius
@@ -155,28 +157,34 @@ def pieces(poly: np.ndarray, rho: np.ndarray, radius: np.ndarray) -> Pieces:
     def angle(p: np.ndarray) -> np.ndarray:
         return np.arctan2(p[..., 1], p[..., 0])
 
-    ent_s = np.where(seg_keep & on_circle(seg_a), angle(seg_a), np.nan)
-    ext_s = np.where(seg_keep & on_circle(seg_b), angle(seg_b), np.nan)
+    ent_sm = seg_keep & on_circle(seg_a)
+    ext_sm = seg_keep & on_circle(seg_b)
     pa = o[:, :, None] + rr[..., None, None] * np.stack([np.cos(arc_lo), np.sin(arc_lo)], -1)
     pb = o[:, :, None] + rr[..., None, None] * np.stack([np.cos(arc_hi), np.sin(arc_hi)], -1)
     tol4 = tol[:, :, None]
     oc_a = np.abs(np.hypot(pa[..., 0], pa[..., 1]) - R[:, :, None, None]) <= tol4
     oc_b = np.abs(np.hypot(pb[..., 0], pb[..., 1]) - R[:, :, None, None]) <= tol4
-    ent_a = np.where(arc_keep & oc_a, angle(pa), np.nan).reshape(B, L, 2 * m)
-    ext_a = np.where(arc_keep & oc_b, angle(pb), np.nan).reshape(B, L, 2 * m)
-    entries = np.concatenate([ent_s, ent_a], axis=-1)
-    exits = np.concatenate([ext_s, ext_a], axis=-1)
+    entry_mask = np.concatenate([ent_sm, (arc_keep & oc_a).reshape(B, L, 2 * m)], axis=-1)
+    exit_mask = np.concatenate([ext_sm, (arc_keep & oc_b).reshape(B, L, 2 * m)], axis=-1)
+    entries = np.mod(np.concatenate([angle(seg_a), angle(pa).reshape(B, L, 2 * m)], axis=-1), TWO_PI)
+    exits = np.mod(np.concatenate([angle(seg_b), angle(pb).reshape(B, L, 2 * m)], axis=-1), TWO_PI)
+    entries = np.where(entry_mask, entries, 0.0)
+    exits = np.where(exit_mask, exits, 0.0)
 
     allc = np.concatenate([entries, exits], axis=-1)
-    srt = np.sort(np.mod(allc, TWO_PI), axis=-1)  # nan last
-    cnt = np.sum(~np.isnan(allc), axis=-1)
+    isn = ~np.concatenate([entry_mask, exit_mask], axis=-1)
+    cnt = allc.shape[-1] - np.sum(isn, axis=-1)
+    kmax = max(int(cnt.max()) if cnt.size else 0, 1)
+    # sort with +inf for "no crossing" (far faster than sorting NaNs), keep the first kmax columns
+    srt = np.sort(np.where(isn, np.inf, allc), axis=-1)[..., :kmax]
     first = srt[..., :1]
-    nxt = np.concatenate([srt[..., 1:], np.full_like(first, np.nan)], axis=-1)
+    nxt = np.concatenate([srt[..., 1:], np.full_like(first, np.inf)], axis=-1)
     last_idx = np.maximum(cnt - 1, 0)[..., None]
     lastv = np.take_along_axis(srt, last_idx, axis=-1)
-    gaps = nxt - srt
+    with np.errstate(invalid="ignore"):
+        gaps = nxt - srt
     wrap_gap = first + TWO_PI - lastv
-    gaps = np.where(np.isnan(gaps), -np.inf, gaps)
+    gaps = np.where(np.isfinite(gaps), gaps, -np.inf)
     gi = np.argmax(gaps, axis=-1)[..., None]
     gbest = np.take_along_axis(gaps, gi, axis=-1)
     mid_in = np.take_along_axis(srt, gi, axis=-1) + 0.5 * gbest
@@ -185,7 +193,8 @@ def pieces(poly: np.ndarray, rho: np.ndarray, radius: np.ndarray) -> Pieces:
     ref = np.where(cnt > 0, np.mod(ref, TWO_PI), 0.0)
     ref_pt = R[..., None] * np.stack([np.cos(ref), np.sin(ref)], -1)  # (B, L, 2)
     ref_inside = _point_in_rounded(ref_pt, poly, valid, rho)
-    return Pieces(seg_a, seg_b, seg_keep, o, rr, arc_lo, arc_hi, arc_keep, entries, exits, ref, ref_inside, radius, pa, pb)
+    return Pieces(seg_a, seg_b, seg_keep, o, rr, arc_lo, arc_hi, arc_keep, entries, exits, entry_mask, exit_mask, ref, ref_inside,
+                  radius, pa, pb)
 
 
 def area(p: Pieces) -> np.ndarray:
@@ -200,9 +209,12 @@ def area(p: Pieces) -> np.ndarray:
     arcc = 0.5 * (r * r * (p.arc_hi - p.arc_lo) + ox * dp[..., 1] - oy * dp[..., 0])
     total = total + np.where(p.arc_keep, arcc, 0.0).sum(axis=(-1, -2))
     R = p.radius[:, None]
-    rel_e = np.mod(p.entries - p.ref_angle[..., None], TWO_PI)
-    rel_x = np.mod(p.exits - p.ref_angle[..., None], TWO_PI)
-    circ = 0.5 * R**2 * (np.nansum(rel_e, -1) - np.nansum(rel_x, -1)) + math.pi * R**2 * p.ref_inside
+    ref = p.ref_angle[..., None]
+    rel_e = p.entries - ref
+    rel_e = np.where(rel_e < 0, rel_e + TWO_PI, rel_e)
+    rel_x = p.exits - ref
+    rel_x = np.where(rel_x < 0, rel_x + TWO_PI, rel_x)
+    circ = 0.5 * R**2 * ((rel_e * p.entry_mask).sum(-1) - (rel_x * p.exit_mask).sum(-1)) + math.pi * R**2 * p.ref_inside
     return np.maximum(total + circ, 0.0)
 
 
@@ -233,10 +245,8 @@ def boundary_points(p: Pieces, b: int, lev: int, chord_tol: float) -> np.ndarray
             pts.append(centers[j] + r * np.stack([np.cos(th), np.sin(th)], -1))
     # arcs of the step circle inside Q: from each exit CCW to the next entry
     R = float(p.radius[b])
-    ent = p.entries[b, lev]
-    ext = p.exits[b, lev]
-    ent = np.sort(np.mod(ent[~np.isnan(ent)], TWO_PI))
-    ext = np.mod(ext[~np.isnan(ext)], TWO_PI)
+    ent = np.sort(p.entries[b, lev][p.entry_mask[b, lev]])
+    ext = p.exits[b, lev][p.exit_mask[b, lev]]
     if len(ent) == 0 and bool(p.ref_inside[b, lev]):
         th = arc_samples(0.0, TWO_PI, R, chord_tol)
         pts.append(R * np.stack([np.cos(th), np.sin(th)], -1))
@@ -252,10 +262,8 @@ def boundary_points(p: Pieces, b: int, lev: int, chord_tol: float) -> np.ndarray
 
 def circle_arcs(p: Pieces, b: int, lev: int) -> list[tuple[float, float]]:
     """Arcs (start, end angle, CCW) of the step circle on the boundary of region (b, lev)."""
-    ent = p.entries[b, lev]
-    ext = p.exits[b, lev]
-    ent = np.sort(np.mod(ent[~np.isnan(ent)], TWO_PI))
-    ext = np.mod(ext[~np.isnan(ext)], TWO_PI)
+    ent = np.sort(p.entries[b, lev][p.entry_mask[b, lev]])
+    ext = p.exits[b, lev][p.exit_mask[b, lev]]
     if len(ent) == 0:
         return [(0.0, TWO_PI)] if bool(p.ref_inside[b, lev]) else []
     out = []

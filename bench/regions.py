@@ -1,0 +1,111 @@
+"""Benchmark: full N-step region sets (N = 1..4 and inf, with margins) per state.
+
+Prints, for each model, the median time per full region set on the figure state and on
+1,000 random states (one vectorised call), and the ratio against a straightforward
+shapely pipeline run in the same process (region A polygon, lunge buffer, wedge as the
+convex hull of lines of sight, buffer by d_{N-1}, intersection with the step circle,
+area). Timings on shared machines are noisy: read the ratios.
+
+Run: ``.venv/bin/python bench/regions.py [--states 1000] [--repeat 5]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import statistics
+import time
+
+import numpy as np
+import shapely
+from shapely.geometry import MultiPoint, Point, Polygon
+
+import capturability as cap
+
+
+def baseline_margins(model: cap.GaitModel, state: cap.State, n_max: int = 4, quad_segs: int = 64) -> list[float]:
+    """Straightforward shapely pipeline for one state (the benchmark's baseline)."""
+    xi, radius, b = model._effective_icp(state)
+    xi, radius = xi[0], float(radius[0])
+    ankle = b["ankle"][0]
+    foot = model._foot_world(b["ankle"], b["foot_yaw"])[0]
+    t_rem = max(0.0, model.dt_step - float(b["time_since_step"][0]))
+    k = math.expm1(model.omega0 * t_rem)
+    circle = Point(ankle).buffer(model.l_max, quad_segs=quad_segs)
+    foot_geom = Polygon(foot) if len(foot) >= 3 else Point(foot[0])
+    if foot_geom.distance(Point(xi)) <= radius:
+        return [circle.area] * (n_max + 1)
+    region_a = MultiPoint((1 + k) * xi - k * foot).convex_hull
+    region_b = region_a.buffer(radius * (1 + k), quad_segs=quad_segs) if radius > 0 else region_a
+    far = 3.0 * (model.l_max + model.capture_limit_inf() + np.linalg.norm(xi - ankle) * (1 + k)) + 10 * model.z0
+    pts_b = shapely.get_coordinates(region_b)
+    rays = []
+    for c in foot:
+        d = pts_b - c
+        n = np.linalg.norm(d, axis=1, keepdims=True)
+        rays.append(pts_b + far * d / np.where(n > 0, n, 1.0))
+    wedge = MultiPoint(np.concatenate([pts_b, *rays])).convex_hull
+    out = []
+    for n in list(range(1, n_max + 1)) + [math.inf]:
+        d = model._d_no_lunge(n - 1)
+        reg = wedge.buffer(d, quad_segs=quad_segs) if d > 0 else wedge
+        out.append(reg.intersection(circle).area)
+    return out
+
+
+def median_time(fn, repeat: int) -> float:
+    times = []
+    for _ in range(repeat):
+        t = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t)
+    return statistics.median(times)
+
+
+def random_states(n: int, seed: int = 0) -> cap.State:
+    rng = np.random.default_rng(seed)
+    return cap.State(com=rng.normal(0, 0.1, (n, 2)), com_velocity=rng.normal(0, 0.6, (n, 2)), ankle=rng.normal(0, 0.1, (n, 2)),
+                     foot_yaw=rng.uniform(-math.pi, math.pi, n), time_since_step=rng.uniform(0, 0.4, n))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--states", type=int, default=1000)
+    ap.add_argument("--repeat", type=int, default=5)
+    args = ap.parse_args()
+    if cap.presets.find_shared_data() is not None:
+        base = cap.presets.paper_figures()
+        fig_state = cap.presets.figure_state()
+        fig_label = "figure state (paper_figures units)"
+    else:
+        base = cap.presets.anthropomorphic()
+        fig_state = cap.State(com=(-0.1, 0.1), com_velocity=(0.5, -0.2), foot_yaw=0.2)
+        fig_label = "figure-like state (Appendix B; shared data absent)"
+    anthro = cap.presets.anthropomorphic()
+    print(f"{'model':26s} {'state set':38s} {'ours/set':>11s} {'baseline/set':>13s} {'ratio':>7s} {'max |dA|/A':>11s}")
+    for name in ("point_foot", "finite_foot", "reaction_mass", "reaction_mass_point_foot"):
+        for label, model, state, batch in (
+                (fig_label, _variant(base, name), fig_state, False),
+                (f"{args.states} random states (Appendix B)", _variant(anthro, name), random_states(args.states), True)):
+            model.capture_regions(state)  # warm-up
+            ours = median_time(lambda m=model, s=state: m.capture_regions(s).margins, args.repeat)
+            count = args.states if batch else 1
+            n_base = min(count, 200)
+            states = [state[i] for i in range(n_base)] if batch else [state]
+            base_t = median_time(lambda m=model, ss=states: [baseline_margins(m, s) for s in ss], max(1, args.repeat // 2))
+            ours_per = ours / count
+            base_per = base_t / n_base
+            regions = model.capture_regions(state)
+            exact = regions.margins.reshape(-1, len(regions.n_values))[:n_base]
+            ref = np.array([baseline_margins(model, s, quad_segs=256) for s in states])
+            rel = np.max(np.abs(exact - ref) / np.maximum(exact, 1e-9) * (exact > 1e-9))
+            print(f"{name:26s} {label:38s} {ours_per * 1e6:9.1f}us {base_per * 1e6:11.1f}us {base_per / ours_per:7.1f} {rel:11.2e}")
+
+
+def _variant(base: cap.LIPMReactionMass, name: str) -> cap.GaitModel:
+    return {"point_foot": base.point_foot(), "finite_foot": base.without_reaction_mass(), "reaction_mass": base,
+            "reaction_mass_point_foot": base.reaction_mass_point_foot()}[name]
+
+
+if __name__ == "__main__":
+    main()
