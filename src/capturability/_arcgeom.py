@@ -183,12 +183,12 @@ def pieces(poly: np.ndarray, rho: np.ndarray, radius: np.ndarray) -> Pieces:
     lastv = np.take_along_axis(srt, last_idx, axis=-1)
     with np.errstate(invalid="ignore"):
         gaps = nxt - srt
-    wrap_gap = first + TWO_PI - lastv
-    gaps = np.where(np.isfinite(gaps), gaps, -np.inf)
-    gi = np.argmax(gaps, axis=-1)[..., None]
-    gbest = np.take_along_axis(gaps, gi, axis=-1)
-    mid_in = np.take_along_axis(srt, gi, axis=-1) + 0.5 * gbest
-    mid_wrap = lastv + 0.5 * wrap_gap
+        wrap_gap = first + TWO_PI - lastv
+        gaps = np.where(np.isfinite(gaps), gaps, -np.inf)
+        gi = np.argmax(gaps, axis=-1)[..., None]
+        gbest = np.take_along_axis(gaps, gi, axis=-1)
+        mid_in = np.take_along_axis(srt, gi, axis=-1) + 0.5 * gbest
+        mid_wrap = lastv + 0.5 * wrap_gap
     ref = np.where(wrap_gap >= gbest, mid_wrap, mid_in)[..., 0]
     ref = np.where(cnt > 0, np.mod(ref, TWO_PI), 0.0)
     ref_pt = R[..., None] * np.stack([np.cos(ref), np.sin(ref)], -1)  # (B, L, 2)
