@@ -247,6 +247,7 @@ class Sim:
     lunge: Lunge = field(default_factory=Lunge)
     stance: int = 1
     pending: np.ndarray | None = None
+    pending_yaw: float | None = None
     footprints: list[tuple[np.ndarray, float]] = field(default_factory=list)
     trail: list[tuple[float, float]] = field(default_factory=list)
     fell: bool = False
@@ -506,8 +507,7 @@ class Explorer:
 
     def add_foothold(self, poly: Any) -> None:
         """Add a convex stepping stone (n, 2) in m."""
-        p = Foot.from_points(poly).vertices.copy()  # convex hull, CCW; raises on degenerate input
-        self.footholds.append(p)
+        self.footholds.append(stone_polygon(poly))
 
     # ------------------------------------------------------------------ simulation
     def _apply_optimal_cop(self) -> None:
@@ -518,25 +518,55 @@ class Explorer:
             self.sim.cop = _project_onto_polygon(self.effective_icp(), self.foot_world())
 
     def _controller(self) -> None:
-        """Minimum-step capture strategy (Sec. 5.6, 6.5, 7.5): lunge at once toward the ICP, CoP
-        nearest to it, step as soon as allowed toward it, as far as l_max allows."""
-        if self.model.has_reaction_mass and self.sim.lunge.status == "available" and not self._zero_step_capturable():
-            d = self.effective_icp() - self.sim.cop  # toward the ICP, whatever the slider says
-            self.sim.lunge = Lunge.in_progress(self.sim.t, float(math.atan2(d[1], d[0])) % (2 * math.pi))
-        self._apply_optimal_cop()
-        if self.step_allowed() and self.sim.pending is None and not self._zero_step_capturable():
-            xi = self.effective_icp()
-            d = xi - self.sim.ankle
-            n = float(np.linalg.norm(d))
-            self.sim.pending = xi if n <= self.model.l_max else self.sim.ankle + d * (self.model.l_max / n)
+        """Automatic capture: :class:`capturability.MinimumStepCapture` (Sec. 5.6, 6.5.2, 7.5.2) drives the model.
 
-    def _zero_step_capturable(self) -> bool:
+        Its action is applied as :func:`capturability.simulate` would: a lunge starts now, the
+        CoP is clipped to the foot, a step is taken as soon as it is allowed.
+        """
+        from ..controllers import MinimumStepCapture
+
+        st = self.state()
+        if self.step_allowed():  # the event time t_step + dt_step, up to rounding
+            st = st.replace(time_since_step=max(float(st.time_since_step), self.model.dt_step))
+        act = MinimumStepCapture(tol=1e-6)(self.sim.t, st, self.model)
+        if act is None:
+            return
+        if act.lunge is not None and self.model.has_reaction_mass and self.sim.lunge.status == "available":
+            self.sim.lunge = Lunge.in_progress(self.sim.t, float(act.lunge), act.lunge_torque, act.lunge_duration)
+        if act.cop is not None and self.model.has_foot:
+            self.sim.cop = _project_onto_polygon(np.asarray(act.cop, dtype=float), self.foot_world())
+        if act.step is not None and self.sim.pending is None:
+            p = np.asarray(act.step, dtype=float)
+            d = p - self.sim.ankle
+            n = float(np.linalg.norm(d))
+            self.sim.pending = p if n <= self.model.l_max else self.sim.ankle + d * (self.model.l_max / n)
+            self.sim.pending_yaw = None if act.foot_yaw is None else float(act.foot_yaw)
+
+    def _snap_captured(self) -> None:
+        r"""Put an ICP resting on the CMP exactly onto it (within 1e-9 z0, no lunge in progress).
+
+        The rest state is an unstable equilibrium: without this, round-off of 1e-16 m grows
+        like :math:`e^{\omega_0 t}` and a captured model would eventually walk away.
+        """
+        s = self.sim
+        if s.lunge.status == "in_progress":
+            return
+        if float(np.linalg.norm(self.icp() - s.cop)) <= 1e-9 * self.model.z0:
+            s.vel = (s.cop - s.com) * self.omega0
+
+    def _zero_step_capturable(self, tol: float = 1e-6) -> bool:
+        r"""Whether the effective ICP can be kept in the foot (Corollary 2), within ``tol`` z0.
+
+        The tolerance keeps the controller from stepping on rounding noise: an ICP at the
+        edge of the foot is an unstable equilibrium that rounding errors leave at a rate
+        :math:`e^{\omega_0 t}`.
+        """
         xi = self.effective_icp()
         r = self.model.lunge_offset_max if (self.model.has_reaction_mass and self.sim.lunge.status == "available") else 0.0
         foot = self.foot_world()
         if len(foot) == 1:
-            return float(np.linalg.norm(xi - foot[0])) <= r + 1e-9 * self.model.z0
-        return float(np.linalg.norm(_project_onto_polygon(xi, foot) - xi)) <= r + 1e-9 * self.model.z0
+            return float(np.linalg.norm(xi - foot[0])) <= r + tol * self.model.z0
+        return float(np.linalg.norm(_project_onto_polygon(xi, foot) - xi)) <= r + tol * self.model.z0
 
     def _take_step(self) -> None:
         s = self.sim
@@ -545,10 +575,13 @@ class Explorer:
         s.footprints = s.footprints[-12:]
         s.ankle = s.pending
         s.pending = None
+        yaw_request, s.pending_yaw = s.pending_yaw, None
         s.t_step = s.t
         s.stance += 1
         foot = self.model.foot_or_none
-        if foot is not None and (self.options.optimal_yaw or self.options.auto_capture):
+        if yaw_request is not None and foot is not None:
+            s.yaw = yaw_request
+        elif foot is not None and self.options.optimal_yaw:
             d = self.effective_icp() - s.ankle
             if float(np.linalg.norm(d)) > 1e-12:
                 s.yaw = float(foot.optimal_yaw(math.atan2(d[1], d[0])))
@@ -565,6 +598,7 @@ class Explorer:
         for _ in range(64):  # events per frame are few (a step, two lunge switches)
             if self.options.auto_capture:
                 self._controller()
+                self._snap_captured()
             if s.pending is not None and self.step_allowed():
                 self._take_step()
                 continue
@@ -623,7 +657,7 @@ class Explorer:
         params = Parameters.from_dict(data["params"], base=self.params) if "params" in data else self.params
         model = params.build(kind)
         st = State.from_dict(data["state"]) if "state" in data else self.state()
-        stones = [Foot.from_points(p).vertices.copy() for p in data.get("footholds", [])] if "footholds" in data else self.footholds
+        stones = [stone_polygon(p) for p in data.get("footholds", [])] if "footholds" in data else self.footholds
         opts = self.options
         if "options" in data:
             o = data["options"]
@@ -694,6 +728,27 @@ class Explorer:
             for p in stones:
                 ex.add_foothold(p)
         return ex
+
+
+def stone_polygon(points: Any) -> np.ndarray:
+    """A stepping stone: the convex hull (CCW, (n, 2), m) of ``points``; typed errors on bad input."""
+    try:
+        pts = np.asarray(points, dtype=float)
+    except (TypeError, ValueError):
+        raise InvalidParameterError("footholds", "a stepping stone must be a list of [x, y] vertices in m") from None
+    if pts.ndim != 2 or pts.shape[1] != 2 or len(pts) < 3:
+        raise InvalidParameterError("footholds", f"a stepping stone needs at least 3 vertices [x, y] in m (got shape {pts.shape})")
+    if not np.all(np.isfinite(pts)):
+        raise InvalidParameterError("footholds", "stepping-stone vertices must be finite numbers (m)")
+    from shapely.geometry import MultiPoint
+
+    hull = MultiPoint([tuple(p) for p in pts]).convex_hull
+    if hull.geom_type != "Polygon" or hull.area <= 0:
+        raise InvalidParameterError("footholds", "a stepping stone must have a non-zero area")
+    ring = np.asarray(hull.exterior.coords)[:-1]
+    if hull.exterior.is_ccw is False:
+        ring = ring[::-1]
+    return np.ascontiguousarray(ring)
 
 
 def _compact_state(s: State) -> dict[str, Any]:
