@@ -102,7 +102,7 @@ class Foot:
             raise NonConvexFootError(
                 "vertices", f"vertices must form a convex polygon (reflex turn at vertex {bad % len(pts)}: {pts[bad % len(pts)].tolist()})")
         keep = turn > 1e-12 * lens
-        pts = np.roll(pts, -1, axis=0)[keep]
+        pts = pts[np.roll(keep, 1)]  # turn[i] is at vertex i+1; keep the input order so Foot(f.vertices) == f
         e = np.roll(pts, -1, axis=0) - pts
         ang = np.arctan2(e[:, 1], e[:, 0])
         total = float(np.sum(np.mod(np.diff(np.append(ang, ang[0])), 2 * math.pi)))
