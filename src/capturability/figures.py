@@ -589,7 +589,7 @@ def write_figures(out_dir: str | Path, which: Sequence[str] | None = None, *, fo
     names = list(FIGURES) if which is None else [str(w) for w in which]
     bad = [n for n in names if n not in FIGURES]
     if bad:
-        raise InvalidParameterError("which", f"unknown figure numbers {bad}; available: {list(FIGURES)}")
+        raise InvalidParameterError("which", f"which must list figure numbers among {list(FIGURES)} (got unknown {bad})")
     if isinstance(dpi, bool) or not isinstance(dpi, int) or dpi < 10:
         raise InvalidParameterError("dpi", f"dpi must be an integer >= 10 (got {dpi!r})")
     out = Path(out_dir)

@@ -112,9 +112,11 @@ def _ring_codes(n: int) -> list[int]:
 
 
 def _polygon_path(poly: Any) -> Any:
-    """A matplotlib path of a shapely Polygon, holes included (even-odd rule)."""
+    """A matplotlib path of a shapely Polygon, holes included (exterior CCW, holes CW: nonzero rule)."""
     from matplotlib.path import Path
+    from shapely.geometry.polygon import orient
 
+    poly = orient(poly, 1.0)
     verts: list[np.ndarray] = []
     codes: list[int] = []
     for ring in [poly.exterior, *poly.interiors]:

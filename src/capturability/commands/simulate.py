@@ -104,8 +104,8 @@ def run(args: argparse.Namespace) -> int:
     pred = "not capturable" if predicted is None else str(predicted)
     print(f"{model.name}, controller {args.controller}, {traj.duration:.3f} s simulated; "
           f"initial state: steps to capture = {pred}")
-    for k, (t, p) in enumerate(traj.steps, start=1):
-        print(f"  step {k}: t = {t:.4f} s -> ankle ({p[0]:.4f}, {p[1]:.4f})")
+    for k, (t, pos) in enumerate(traj.steps, start=1):
+        print(f"  step {k}: t = {t:.4f} s -> ankle ({pos[0]:.4f}, {pos[1]:.4f})")
     for p in pushes:
         what = f"impulse {p.impulse} N s" if p.impulse is not None else f"velocity change {p.velocity} m/s"
         print(f"  push at t = {p.time:.4f} s: {what}")
