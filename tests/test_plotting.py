@@ -184,6 +184,19 @@ def test_reaction_mass_plot_shows_regions_b_and_c():
     assert shoelace(c.get_path().vertices[:-1]) == pytest.approx(R.region_c.area, rel=1e-9)
 
 
+def test_finite_foot_region_c_is_the_wedge_of_lines_of_sight():
+    m = rect_model()
+    R = m.capture_regions(FIG_STATE, n_max=1)
+    ax = R.plot()
+    (c,) = plotting.find_artists(ax, "region_c")  # a filled wedge (Sec. 6.6.2), not a line
+    wedge = Polygon(c.get_path().vertices[:-1])
+    assert wedge.area == pytest.approx(R.region_c.area, rel=1e-9) and wedge.area > 0.05
+    # it holds region A (inside the step circle) and lies inside the 1-step region (offset d_0 = r_max >= 0)
+    a = R.region_a.intersection(Point(0, 0).buffer(0.999, quad_segs=128))
+    assert wedge.buffer(1e-9).contains(a)
+    assert R[1].buffer(2e-4).contains(wedge)  # up to the chord tolerance on the shared circle
+
+
 def test_captured_state_draws_the_whole_step_disk_without_construction():
     m = rect_model()
     s = cap.State(com=(0.05, 0.0), com_velocity=(0.0, 0.0))  # ICP inside the foot: 0-step capturable
