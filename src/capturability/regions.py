@@ -155,7 +155,7 @@ class CaptureRegions:
             return self._disk(b)
         p = self._pieces
         rho = float(self._data["rho"][b, lev])
-        if rho <= 0.0:
+        if rho <= 0.0 and self.model.foot_or_none is None:  # point foot: a ray / segment (finite foot: a wedge)
             keep = np.nonzero(p.seg_keep[b, lev])[0]
             if len(keep) == 0:
                 return Polygon()
