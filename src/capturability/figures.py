@@ -190,7 +190,7 @@ def figure_5(model: GaitModel | None = None, distance: float | None = None) -> F
         h.set_gid(f"d_{'inf' if name == chr(92) + 'infty' else name}")
         ax.annotate(f"$d_{{{name}}}$", (t_end, val), xytext=(4 + 14 * (i % 2), -3), textcoords="offset points", fontsize=9,
                     color=col, annotation_clip=False)
-    (mk,) = ax.plot(ev["step_times"], ev["after"], "o", color="white", markeredgecolor="#d62728", markersize=5,
+    (mk,) = ax.plot([0.0, *ev["step_times"]], [ev["d0"], *ev["after"]], "o", color="white", markeredgecolor="#d62728", markersize=5,
                     linestyle="none", label="just after a step", zorder=5)
     mk.set_gid("after_step")
     lm = ax.axhline(m.l_max, color="black", linestyle="-.", linewidth=0.8, label=f"$l_{{max}}$ = {m.l_max:g}")
@@ -462,7 +462,7 @@ def figure_12(model: Any = None, state: State | None = None) -> Figure:
         a = float(R.margin(math.inf))
         margins[m.name] = a
         draw_geometry(ax, R[math.inf], facecolor=colours[m.name], edgecolor="black", linewidth=0.7, alpha=0.75,
-                      label=f"{names[m.name]}: margin {a:.4f} m\u00b2, $d_\\infty$ = {m.capture_limit(math.inf):.3f} m",
+                      label=f"{names[m.name]}:\nmargin {a:.4f} m\u00b2, $d_\\infty$ = {m.capture_limit(math.inf):.3f} m",
                       gid=f"inf_{m.name}", zorder={"reaction_mass": 2, "finite_foot": 3, "point_foot": 4}[m.name])
     ankle = np.asarray(s.ankle, dtype=float)
     draw_step_circle(ax, ankle, rm.l_max)
@@ -472,8 +472,8 @@ def figure_12(model: Any = None, state: State | None = None) -> Figure:
     set_view(ax, ankle, rm.l_max, extra_points=np.array([np.asarray(s.com, dtype=float)]))
     g1 = margins["finite_foot"] / margins["point_foot"] - 1 if margins["point_foot"] > 0 else math.inf
     g2 = margins["reaction_mass"] / margins["finite_foot"] - 1 if margins["finite_foot"] > 0 else math.inf
-    ax.set_title(f"Figure 12: \u221e-step capture regions, Appendix B parameters\nfinite foot {g1:+.0%} vs point foot, "
-                 f"reaction mass {g2:+.0%} vs finite foot (paper, for its own unstated state: +160 %, +30 %)", fontsize=10)
+    ax.set_title(f"Figure 12: \u221e-step capture regions, Appendix B parameters\nmargin: finite foot {g1:+.0%} vs point foot, "
+                 f"reaction mass {g2:+.0%} vs finite foot\n(paper, for its own unstated state: +160 %, +30 %)", fontsize=9)
     h, labels = ax.get_legend_handles_labels()
     order = sorted(range(len(h)), key=lambda i: (0 if "margin" not in labels[i] else -1, i))
     ax.legend([h[i] for i in order], [labels[i] for i in order], loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8,
