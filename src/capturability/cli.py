@@ -12,14 +12,22 @@ import importlib
 import importlib.util
 import sys
 from collections.abc import Sequence
+from typing import NoReturn
 
 from .errors import CapturabilityError
 
 SUBCOMMANDS = ("limits", "regions", "simulate", "figures", "experiments", "gui")
 
 
+class _Parser(argparse.ArgumentParser):
+    """Argument parser whose usage errors are one line on stderr (exit status 2), like the other errors."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (see --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="capturability",
         description="N-step capturability of legged gait models (Koolen et al., IJRR 2012, Part 1).")
     sub = parser.add_subparsers(dest="command", metavar="SUBCOMMAND", required=True)

@@ -83,6 +83,8 @@ def orbital_energy(com: Any, com_velocity: Any, pivot: Any, omega0: Any) -> np.n
     r = v.array("com", com, last=2, unit="m")
     rd = v.array("com_velocity", com_velocity, last=2, unit="m/s")
     p = v.array("pivot", pivot, last=2, unit="m")
+    _, b = v.broadcast(com=(r, 1), com_velocity=(rd, 1), pivot=(p, 1))
+    r, rd, p = b["com"], b["com_velocity"], b["pivot"]
     return 0.5 * rd**2 - 0.5 * w**2 * (r - p) ** 2
 
 
@@ -97,6 +99,8 @@ def icp_evolution(r_ic: Any, cmp: Any, dt: Any, omega0: Any) -> np.ndarray:
     xi = v.array("r_ic", r_ic, last=2, unit="m")
     c = v.array("cmp", cmp, last=2, unit="m")
     t = v.array("dt", dt, unit="s")
+    _, b = v.broadcast(r_ic=(xi, 1), cmp=(c, 1), dt=(t, 0))
+    xi, c, t = b["r_ic"], b["cmp"], b["dt"]
     e = np.exp(w * t)[..., None]
     return (xi - c) * e + c
 
@@ -117,7 +121,9 @@ def com_evolution(com: Any, com_velocity: Any, cmp: Any, dt: Any, omega0: Any) -
     r = v.array("com", com, last=2, unit="m")
     rd = v.array("com_velocity", com_velocity, last=2, unit="m/s")
     c = v.array("cmp", cmp, last=2, unit="m")
-    t = np.asarray(v.array("dt", dt, unit="s"))[..., None]
+    _, b = v.broadcast(com=(r, 1), com_velocity=(rd, 1), cmp=(c, 1), dt=(v.array("dt", dt, unit="s"), 0))
+    r, rd, c = b["com"], b["com_velocity"], b["cmp"]
+    t = b["dt"][..., None]
     ch, sh = np.cosh(w * t), np.sinh(w * t)
     x0 = r - c
     return c + x0 * ch + rd / w * sh, x0 * w * sh + rd * ch

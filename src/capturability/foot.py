@@ -91,6 +91,9 @@ class Foot:
             raise NonConvexFootError("vertices", "vertices must span a polygon with non-zero area (fewer than 3 distinct points)")
         area2 = float(np.sum(pts[:, 0] * np.roll(pts[:, 1], -1) - np.roll(pts[:, 0], -1) * pts[:, 1]))
         if abs(area2) <= tol * scale:
+            if np.linalg.svd(pts - pts.mean(axis=0), compute_uv=False)[-1] > tol:
+                raise NonConvexFootError("vertices", "vertices must form a simple (non-self-intersecting) polygon "
+                                         "(the signed area is zero, e.g. a bow-tie)")
             raise NonConvexFootError("vertices", "vertices must span a polygon with non-zero area (all points are collinear)")
         if area2 < 0:
             pts = pts[::-1].copy()

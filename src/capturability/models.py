@@ -63,7 +63,7 @@ import numpy as np
 from . import _geometry as geo
 from . import _validate as v
 from .dynamics import lunge_remaining_effect
-from .errors import InvalidParameterError, InvalidTypeError, LungeConstraintError, ShapeError
+from .errors import InvalidParameterError, InvalidTypeError, LungeConstraintError
 from .foot import Foot, rotation
 from .state import State
 
@@ -220,7 +220,9 @@ class GaitModel:
 
     def capture_limits(self, n_max: int = 4) -> CaptureLimits:
         """:math:`d_0 \\ldots d_{n_{max}}` and :math:`d_\\infty` as a :class:`CaptureLimits` result."""
-        if isinstance(n_max, bool) or not isinstance(n_max, (int, np.integer)) or n_max < 0:
+        if isinstance(n_max, bool) or not isinstance(n_max, (int, float, np.integer, np.floating)):
+            raise InvalidTypeError("n_max", f"n_max must be an integer >= 0 (got {n_max!r})")
+        if not isinstance(n_max, (int, np.integer)) or n_max < 0:
             raise InvalidParameterError("n_max", f"n_max must be an integer >= 0 (got {n_max!r})")
         return CaptureLimits(self, tuple(self.capture_limit(i) for i in range(int(n_max) + 1)),
                              self.capture_limit_inf())
@@ -366,8 +368,9 @@ class GaitModel:
 
     def is_capturable(self, state: State, n: Any = math.inf) -> Any:
         """Whether ``state`` is n-step capturable, n = 0, 1, … or ``math.inf`` (Definition 1)."""
-        if isinstance(n, bool) or not isinstance(n, (int, float, np.integer, np.floating)) or n < 0 or (
-                not math.isinf(n) and not float(n).is_integer()):
+        if isinstance(n, bool) or not isinstance(n, (int, float, np.integer, np.floating)):
+            raise InvalidTypeError("n", f"n must be a non-negative integer or math.inf (got {n!r})")
+        if not n >= 0 or (not math.isinf(n) and not float(n).is_integer()):
             raise InvalidParameterError("n", f"n must be a non-negative integer or math.inf (got {n!r})")
         dist, captured = self._distance_to_wedge(state)
         tol = 1e-12 * self.z0
@@ -408,8 +411,8 @@ def _foot_param(foot: Any) -> Foot:
         raise InvalidParameterError("foot", "foot is required for a finite-foot model (a Foot or (n, 2) vertices in m)")
     try:
         return Foot(foot)
-    except ShapeError as exc:
-        raise ShapeError("foot", f"foot: {exc}") from exc
+    except (InvalidParameterError, InvalidTypeError) as exc:  # same error type, named after the model parameter
+        raise type(exc)("foot", f"foot: {exc}") from exc
 
 
 @dataclass(frozen=True)
