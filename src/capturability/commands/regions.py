@@ -76,15 +76,15 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     p.set_defaults(func=run)
 
 
-def feature_collection(regions: Any) -> dict[str, Any]:
-    """GeoJSON of the regions with the model, state and steps to capture as foreign members."""
+def feature_collection(regions: Any, length_unit: str = "m") -> dict[str, Any]:
+    """GeoJSON of the regions with the model, state, margins and steps to capture as foreign members."""
     fc = dict(regions.to_geojson())
     n = regions.steps_to_capture
     fc["model"] = regions.model.to_dict()
     fc["state"] = regions.state.to_dict()
     fc["steps_to_capture"] = None if n is None else ("inf" if n == math.inf else int(n))
     fc["margins"] = {("inf" if math.isinf(k) else str(int(k))): float(regions.margin(k)) for k in regions.n_values}
-    fc["unit"] = {"length": "m", "area": "m^2"}
+    fc["unit"] = {"length": length_unit, "area": f"{length_unit}^2"}
     return fc
 
 
@@ -94,7 +94,7 @@ def run(args: argparse.Namespace) -> int:
     model = variant(base_model(args), args.model)
     state = state_from_args(args)
     regions = model.capture_regions(state, n_max=args.n_max, chord_tol=args.chord_tol)
-    fc = feature_collection(regions)
+    fc = feature_collection(regions, "m" if args.preset == "anthropomorphic" else "z0")
     if args.geojson:
         Path(args.geojson).write_text(json.dumps(fc, indent=1))
     if args.png:
