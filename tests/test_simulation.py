@@ -138,11 +138,11 @@ def test_cop_clipped_to_foot() -> None:
 def test_closest_point_in_polygon_against_brute_force() -> None:
     rng = np.random.default_rng(1)
     poly = RM.foot.placed((0.1, -0.2), 0.7)
-    edges = [(poly[i], poly[(i + 1) % len(poly)]) for i in range(len(poly))]
-    ts = np.linspace(0, 1, 20001)
+    ts = np.linspace(0, 1, 20001)[:, None]
+    boundary = np.concatenate([a + ts * (b - a) for a, b in zip(poly, np.roll(poly, -1, axis=0), strict=True)])
     for p in rng.uniform(-0.6, 0.6, (20, 2)):
         q = closest_point_in_polygon(p, poly)
-        brute = min(np.linalg.norm(a + t * (b - a) - p) for a, b in edges for t in ts)
+        brute = float(np.min(np.linalg.norm(boundary - p, axis=1)))
         inside = cap.Foot(poly - (0.1, -0.2)).contains(p - (0.1, -0.2))
         assert np.linalg.norm(q - p) == pytest.approx(0.0 if inside else brute, abs=1e-5)
 

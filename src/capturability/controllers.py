@@ -144,11 +144,12 @@ class CaptureRegionStepper:
     n : int
         Use the n-step capture region (n >= 1); ``math.inf`` for the ∞-step region.
     objective : callable, optional
-        ``objective(point, post_step_state, model) -> float`` to maximise. Default: the
-        (n−1)-step distance margin after the step,
-        :math:`d_{n-1} - \|\tilde{\boldsymbol\xi}(t_{step}) - \mathbf s\|` (m) of the model without
-        reaction mass (Sec. 7.6.3), larger when the post-step state is deeper inside the
-        (n−1)-step viable-capture basin; ties go to the point nearest the effective ICP.
+        ``objective(point, post_step_state, model) -> float`` to maximise; the post-step
+        state is the one predicted just after the step (ankle at the point, foot optimally
+        oriented, CoM at rest on the predicted effective ICP, lunge used if the plan uses
+        it). Default: the (n−1)-step capturability margin of that state, the area (m²) of its
+        (n−1)-step capture region (Sec. 8); for n = 1, the depth (m) of the effective ICP
+        inside the new foot. Ties go to the point nearest the effective ICP.
     footholds : shapely geometry, optional
         Allowed footholds, passed to :meth:`GaitModel.capture_regions`.
     samples : int
@@ -179,6 +180,7 @@ class CaptureRegionStepper:
         self.done = False
         self.region: Any = None
         self.candidates: np.ndarray | None = None
+        self.scores: np.ndarray | None = None
 
     # -- planning ------------------------------------------------------------------------------
     @staticmethod
@@ -244,10 +246,21 @@ class CaptureRegionStepper:
                      lunge=_lunge_status(used), time=plan["step_time"])
 
     def _default_objective(self, point: np.ndarray, post: State, model: GaitModel) -> float:
-        n1 = self.n - 1 if not math.isinf(self.n) else math.inf
-        d = float(model._d_no_lunge(n1))
-        xi = np.asarray(post.com, dtype=float)  # post-step states put the CoM at rest on the effective ICP
-        return d - float(np.linalg.norm(xi - point))
+        """(n−1)-step capturability margin (m², Sec. 8) of the post-step state; for n = 1 the
+        signed depth (m) of the effective ICP inside the new foot."""
+        if self.n == 1:
+            foot = _foot_polygon(model, np.asarray(post.ankle, dtype=float), float(post.foot_yaw))
+            xi = np.asarray(post.com, dtype=float)  # post-step states put the CoM at rest on the effective ICP
+            if len(foot) == 1:
+                return -float(np.linalg.norm(xi - foot[0]))
+            import shapely
+
+            poly = shapely.Polygon(foot)
+            depth = float(poly.exterior.distance(shapely.Point(xi)))
+            return depth if poly.covers(shapely.Point(xi)) else -depth
+        n1 = math.inf if math.isinf(self.n) else int(self.n) - 1
+        reg = model.capture_regions(post, n_max=1 if math.isinf(n1) else int(n1))
+        return float(reg.margin(n1))
 
     def _choose(self, time: float, state: State, model: GaitModel) -> None:
         reg = model.capture_regions(state, n_max=int(self.n) if not math.isinf(self.n) else 1, footholds=self.footholds)
@@ -262,14 +275,17 @@ class CaptureRegionStepper:
         objective = self.objective or self._default_objective
         xi = effective_icp(model, state)
         best: tuple[float, float] | None = None
+        scores = []
         for p in pts:
             plan = self.plan_to(model, state, p)
             post = self._post_step_state(model, state, p, plan)
             score = float(objective(p, post, model))
+            scores.append(score)
             key = (score, -float(np.linalg.norm(p - xi)))
             if best is None or key > best:
                 best = key
-                self.plan = {**plan, "point": p, "foot_yaw": float(post.foot_yaw)}
+                self.plan = {**plan, "point": p, "foot_yaw": float(post.foot_yaw), "score": score, "post_state": post}
+        self.scores = np.array(scores)
 
     def __call__(self, time: float, state: State, model: GaitModel) -> Action | None:
         if self.done:

@@ -230,6 +230,10 @@ class Trajectory:
         Tilt of the reaction mass (rad), never above ``theta_max``.
     lunge_torque : ndarray (K,)
         Hip torque magnitude (N m), never above ``tau_hip_max``.
+    lunges : list of Lunge
+        The lunge executed (at most one), with its start time, direction, torque and duration.
+    time_since_step : ndarray (K,)
+        Time since the stance foot was placed (s).
     steps : list of (float, (float, float))
         The steps taken: (time in s, new ankle in m).
     pushes : list of Push
@@ -262,6 +266,7 @@ class Trajectory:
     fell: bool
     fall_time: float | None
     lunges: list[Lunge] = field(default_factory=list)
+    time_since_step: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     @property
     def n_steps(self) -> int:
@@ -276,15 +281,14 @@ class Trajectory:
     def state_at(self, index: int) -> State:
         """The :class:`State` of sample ``index``."""
         i = int(index)
-        last = [s for s in self.steps if s[0] <= self.times[i]]
-        t_step = last[-1][0] if last else None
-        tss = 0.0 if t_step is None else float(self.times[i] - t_step)
-        lunge: Lunge = Lunge(str(self.lunge_status[i]))  # type: ignore[arg-type]
-        if lunge.status == "in_progress":
+        status = str(self.lunge_status[i])
+        if status == "in_progress":
             started = [lg for lg in self.lunges if lg.start_time is not None and lg.start_time <= self.times[i]]
             lunge = started[-1]
+        else:
+            lunge = Lunge(status)  # type: ignore[arg-type]
         return State(com=self.com[i], com_velocity=self.com_velocity[i], ankle=self.ankle[i], foot_yaw=float(self.foot_yaw[i]),
-                     time_since_step=max(tss, 0.0), cop=None, lunge=lunge, time=float(self.times[i]))
+                     time_since_step=float(self.time_since_step[i]), cop=self.cop[i], lunge=lunge, time=float(self.times[i]))
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready summary and samples (lists and floats, SI units)."""
@@ -370,9 +374,11 @@ class Trajectory:
         frame_times = np.minimum(t0 + np.arange(n_frames) * speed / fps, t1)
         idx = np.clip(np.searchsorted(self.times, frame_times, side="right") - 1, 0, len(self.times) - 1)
         have_regions = regions and _regions_available()
-        pad = self.model.l_max
+        pad = self.model.l_max + self.model.r_max
         lo = np.minimum(self.com.min(0), self.ankle.min(0)) - pad
         hi = np.maximum(self.com.max(0), self.ankle.max(0)) + pad
+        centre, half = 0.5 * (lo + hi), 0.5 * float(np.max(hi - lo))  # a square view
+        lo, hi = centre - half, centre + half
         fig, ax = plt.subplots(figsize=(6, 6))
         show = len(frame_times) > 20 if progress is None else progress
 
@@ -543,7 +549,9 @@ class _Sim:
     def propagate(self, t_next: float) -> None:
         h = t_next - self.t
         if h > 0:
-            c = self.cop + self.cmp_offset(self.t)
+            # the CMP is constant on the segment; classify it by the segment's midpoint so that a lunge
+            # phase switch within round-off of the segment's start is not missed
+            c = self.cop + self.cmp_offset(self.t + 0.5 * h)
             e = math.exp(self.w * h)
             x0 = self.com - c
             y0 = self.xi - c
@@ -553,7 +561,7 @@ class _Sim:
 
     def update_lunge(self) -> bool:
         lg = self.lunge
-        if lg is not None and self.lunge_status == "in_progress" and self.t >= lg.start + 2 * lg.duration:
+        if lg is not None and self.lunge_status == "in_progress" and self.t >= lg.start + 2 * lg.duration - 1e-12 * max(1.0, abs(self.t)):
             self.lunge_status = "used"
             return True
         return False
@@ -665,7 +673,7 @@ def simulate(model: GaitModel, state: State, controller: Controller, duration: f
     sim = _Sim(model, state, tol)
     t0 = sim.t
     t_end = t0 + duration
-    rec: dict[str, list[Any]] = {k: [] for k in ("t", "com", "xi", "xie", "cop", "cmp", "ankle", "yaw", "foot", "ls", "la", "lt")}
+    rec: dict[str, list[Any]] = {k: [] for k in ("t", "com", "xi", "xie", "cop", "cmp", "ankle", "yaw", "foot", "ls", "la", "lt", "tss")}
     steps: list[tuple[float, tuple[float, float]]] = []
     clipped: list[Clip] = []
     pending: _Pending | None = None
@@ -690,6 +698,7 @@ def simulate(model: GaitModel, state: State, controller: Controller, duration: f
         rec["ls"].append(sim.lunge_status)
         rec["la"].append(ang)
         rec["lt"].append(tq)
+        rec["tss"].append(sim.time_since_step())
 
     def execute_step(pos: np.ndarray, yaw: float) -> None:
         record()  # the state just before the step
@@ -845,4 +854,4 @@ def simulate(model: GaitModel, state: State, controller: Controller, duration: f
                       foot_yaw=arr["yaw"].astype(float), feet=np.array(rec["foot"]), lunge_status=np.array(rec["ls"], dtype=object),
                       lunge_angle=arr["la"].astype(float), lunge_torque=arr["lt"].astype(float), steps=steps, pushes=push_list,
                       clipped=clipped, captured=captured_at is not None, capture_time=captured_at, fell=fell_at is not None,
-                      fall_time=fell_at, lunges=list(sim.lunge_records))
+                      fall_time=fell_at, lunges=list(sim.lunge_records), time_since_step=arr["tss"].astype(float))
