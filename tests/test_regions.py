@@ -59,7 +59,7 @@ def polar_area(regions: cap.regions.CaptureRegions, n: float, index: int = 0) ->
 
     edges = np.linspace(0.0, 2 * math.pi, 33)
     return sum(quad(lambda t: 0.5 * r_of(t) ** 2, a, b, limit=200, epsabs=1e-14, epsrel=1e-12)[0]
-               for a, b in zip(edges[:-1], edges[1:]))
+               for a, b in zip(edges[:-1], edges[1:], strict=False))
 
 
 def some_states() -> list[tuple[str, cap.State]]:
@@ -159,7 +159,7 @@ def test_nesting_and_step_circle(state: cap.State, name: str) -> None:
     model = MODELS[name]
     regions = model.capture_regions(state, n_max=4, chord_tol=1e-5)
     margins = [regions.margin(n) for n in regions.n_values]
-    assert all(a <= b + 1e-12 for a, b in zip(margins, margins[1:]))
+    assert all(a <= b + 1e-12 for a, b in zip(margins, margins[1:], strict=False))
     prev = None
     for n in regions.n_values:
         g = regions[n]

@@ -59,7 +59,7 @@ def test_region_membership_agrees_with_definition(model: cap.GaitModel, kind: st
         for n in (1.0, 2.0, math.inf):
             slack = np.atleast_1d(verify.capture_point_margin(model, state, pts, n))
             geom = regions[n]
-            for p, sl in zip(pts, slack):
+            for p, sl in zip(pts, slack, strict=False):
                 if abs(sl) < band:
                     continue
                 checked += 1

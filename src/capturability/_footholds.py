@@ -34,7 +34,8 @@ def as_geometry(footholds: Any) -> BaseGeometry | None:
     elif isinstance(footholds, Iterable) and not isinstance(footholds, (str, bytes)):
         items = list(footholds)
     else:
-        raise InvalidTypeError("footholds", f"footholds must be shapely Polygons/MultiPolygons or a sequence of them (got {type(footholds).__name__})")
+        raise InvalidTypeError(
+            "footholds", f"footholds must be shapely Polygons/MultiPolygons or a sequence of them (got {type(footholds).__name__})")
     for i, g in enumerate(items):
         if not isinstance(g, (Polygon, MultiPolygon)):
             raise InvalidTypeError("footholds", f"footholds[{i}] must be a shapely Polygon or MultiPolygon (got {type(g).__name__})")
@@ -155,9 +156,9 @@ def clipped_area(p: ag.Pieces, b: int, lev: int, poly: np.ndarray, rho: float, c
         return ok & ag._point_in_rounded(pts[None, :, :], poly[None], (np.linalg.norm(np.roll(poly, -1, 0) - poly, axis=1) > 0)[None],
                                          np.full((1, len(pts)), rho))[0]
 
-    for i in range(len(ea)):
-        a, c = ea[i], eb[i]
-        cuts = [0.0, 1.0]
+    for ei in range(len(ea)):
+        a, c = ea[ei], eb[ei]
+        cut_list: list[float] = [0.0, 1.0]
         for pr in prims:
             if pr[0] == "s":
                 s, _ = _seg_params(pr[1], pr[2], a[None], c[None])
@@ -165,20 +166,20 @@ def clipped_area(p: ag.Pieces, b: int, lev: int, poly: np.ndarray, rho: float, c
                 for sv in s:
                     q = pr[1] + sv * (pr[2] - pr[1])
                     dd = c - a
-                    cuts.append(float(np.dot(q - a, dd) / np.dot(dd, dd)))
+                    cut_list.append(float(np.dot(q - a, dd) / np.dot(dd, dd)))
             else:
                 o, rr, lo, hi = pr[1], pr[2], pr[3], pr[4]
                 if rr <= 0:
                     continue
                 angs, ts = _circle_edge(o, rr, a[None], c[None])
                 rel = np.mod(angs - lo, TWO_PI)
-                cuts.extend(ts[rel <= hi - lo + 1e-12, 1].tolist())
-        cu = np.unique(np.clip(cuts, 0.0, 1.0))
+                cut_list.extend(ts[rel <= hi - lo + 1e-12, 1].tolist())
+        cu = np.unique(np.clip(cut_list, 0.0, 1.0))
         mids = a + 0.5 * (cu[:-1] + cu[1:])[:, None] * (c - a)
         ins = inside_r(mids)
-        for k in np.nonzero(ins)[0]:
-            p0 = a + cu[k] * (c - a)
-            p1 = a + cu[k + 1] * (c - a)
+        for kk in np.nonzero(ins)[0]:
+            p0 = a + cu[kk] * (c - a)
+            p1 = a + cu[kk + 1] * (c - a)
             total += 0.5 * (p0[0] * p1[1] - p0[1] * p1[0])
     return max(total, 0.0)
 

@@ -262,7 +262,7 @@ class CaptureRegions:
     def __repr__(self) -> str:
         if self.shape:
             return f"CaptureRegions({self.model.name}, batch {self.shape}, n_values={self.n_values})"
-        ms = ", ".join(f"{'inf' if math.isinf(n) else int(n)}: {m:.4g}" for n, m in zip(self.n_values, self.margins))
+        ms = ", ".join(f"{'inf' if math.isinf(n) else int(n)}: {m:.4g}" for n, m in zip(self.n_values, self.margins, strict=False))
         return f"CaptureRegions({self.model.name}, margins m^2 {{{ms}}})"
 
 
