@@ -211,7 +211,9 @@ def test_paper_figures_limits(figures_model: cap.LIPMReactionMass) -> None:
     """Figures' unit set: 2 dt_rm_max = 1 = dt_s (Fig. 11 caption); d_N from (26a) plus the lunge margin of (39d)."""
     m = figures_model
     assert 2 * m.dt_rm_max == pytest.approx(1.0, abs=1e-14)
-    assert m.r_max == pytest.approx(0.209, abs=1e-3)
+    assert m.r_max == pytest.approx(0.20903, abs=5e-6)  # header of the GUI outline file
+    assert m.foot.toe_angle == pytest.approx(-0.11029, abs=5e-6)
+    assert presets.FIGURE_FOOT_YAW + m.foot.toe_angle == pytest.approx(0.11, abs=5e-6)  # toe along +0.11 rad
     dl = 0.5 * (1 - math.exp(-0.5)) ** 2  # tau' (1 - e^{-dt_rm'})^2, eq. (39d), (40)
     assert m.lunge_offset_max == pytest.approx(dl, abs=1e-14)
     e = math.exp(-1.0)

@@ -60,6 +60,18 @@ def test_just_stepped_thresholds_are_the_capture_limits(name: str, direction: fl
     assert m.capture_limit(n_big - 1) < d_inf - EPS <= m.capture_limit(n_big)
 
 
+@pytest.mark.parametrize("name", MODEL_NAMES)
+def test_exactly_at_d_inf_needs_infinitely_many_steps(name: str) -> None:
+    """D = d_inf (to round-off): capturable only with infinitely many steps (math.inf; INFINITE_STEPS in arrays)."""
+    m = MODELS[name]
+    s = just_stepped_state(m, m.capture_limit(math.inf), 0.4)
+    assert m.steps_to_capture(s) == math.inf
+    assert m.is_capturable(s, math.inf)
+    assert not m.is_capturable(s, 1000)
+    batch = cap.State(com=np.stack([s.com, s.com]), com_velocity=(0.0, 0.0), foot_yaw=s.foot_yaw)
+    np.testing.assert_array_equal(m.steps_to_capture(batch), [cap.INFINITE_STEPS, cap.INFINITE_STEPS])
+
+
 def test_point_foot_zero_step_only_at_the_ankle() -> None:
     """Sec. 5.6.1: d_0 = 0 for the point foot: ICP exactly on the ankle is 0-step capturable, 1e-9 m off is not."""
     m = MODELS["point_foot"]
@@ -211,7 +223,7 @@ def test_mid_swing_moved_back_icp_is_never_better(name: str) -> None:
         xi = rng.uniform(-0.7, 0.7, 2)
         yaw = rng.uniform(-3, 3)
         t = rng.uniform(0, m.dt_step)
-        lunge = cap.Lunge.used()
+        lunge = cap.Lunge.used() if rng.uniform() < 0.5 else cap.Lunge.available()  # (both kept during the hold)
         s0 = cap.State(com=xi, com_velocity=(0.0, 0.0), foot_yaw=yaw, lunge=lunge)
         cop = np.zeros(2) if foot is None else foot.placed((0.0, 0.0), yaw)[rng.integers(len(foot.vertices))]
         s_t = s0.replace(com=_icp_forward(xi, cop, t, m.omega0), time_since_step=t)

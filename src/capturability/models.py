@@ -338,6 +338,18 @@ class GaitModel:
         array with :data:`NOT_CAPTURABLE` (-1) and :data:`INFINITE_STEPS` for those cases.
         The derivation for general states is in the module docstring.
         """
+        n = self._steps_flat(state)
+        if state.shape == ():
+            val = int(n[0])
+            if val == NOT_CAPTURABLE:
+                return None
+            if val == INFINITE_STEPS:
+                return math.inf
+            return val
+        return n.reshape(state.shape)
+
+    def _steps_flat(self, state: State) -> np.ndarray:
+        """Flattened int64 array of :meth:`steps_to_capture` results (-1 / INFINITE_STEPS coded)."""
         dist, captured = self._distance_to_wedge(state)
         e = self.step_ratio
         q = self.l_max * e / (1.0 - e)
@@ -356,15 +368,7 @@ class GaitModel:
         n = (n_minus_1 + 1).astype(np.int64)
         n = np.where(gap > tol, NOT_CAPTURABLE, n)
         n = np.where((gap >= -tol) & (gap <= tol), INFINITE_STEPS, n)
-        n = np.where(captured, 0, n)
-        if state.shape == ():
-            val = int(n[0])
-            if val == NOT_CAPTURABLE:
-                return None
-            if val == INFINITE_STEPS:
-                return math.inf
-            return val
-        return n.reshape(state.shape)
+        return np.where(captured, 0, n)
 
     def is_capturable(self, state: State, n: Any = math.inf) -> Any:
         """Whether ``state`` is n-step capturable, n = 0, 1, … or ``math.inf`` (Definition 1)."""
@@ -372,13 +376,12 @@ class GaitModel:
             raise InvalidTypeError("n", f"n must be a non-negative integer or math.inf (got {n!r})")
         if not n >= 0 or (not math.isinf(n) and not float(n).is_integer()):
             raise InvalidParameterError("n", f"n must be a non-negative integer or math.inf (got {n!r})")
-        dist, captured = self._distance_to_wedge(state)
-        tol = 1e-12 * self.z0
-        if n == 0:
-            res = captured
+        # decided from steps_to_capture, so that the two always agree (also within round-off of a threshold)
+        steps = self._steps_flat(state)
+        if math.isinf(n):
+            res = steps != NOT_CAPTURABLE
         else:
-            lim = self._d_no_lunge(math.inf if math.isinf(n) else int(n) - 1)
-            res = captured | (dist <= self.l_max + lim + tol)
+            res = (steps >= 0) & (steps <= min(int(n), INFINITE_STEPS - 1))
         if state.shape == ():
             return bool(res[0])
         return res.reshape(state.shape)
