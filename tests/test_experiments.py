@@ -109,10 +109,11 @@ def test_cli_push_recovery(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -
     for row in out["rows"]:
         assert row["simulated_Ns"] == pytest.approx(70 * m.omega0 * m.capture_limit(row["n_steps"]), rel=1e-3)
     assert Path(out["plot"]).stat().st_size > 1000
-    rc = main(["experiments", "push-recovery", "--model", "point_foot", "--n", "1"])
+    rc = main(["experiments", "push-recovery", "--model", "point_foot", "--n", "1", "--no-plot"])
     assert rc == 0
-    assert "point_foot" in capsys.readouterr().out
-    assert main(["experiments", "push-recovery", "--n", "-1"]) == 2
+    text = capsys.readouterr().out
+    assert "point_foot" in text and "plot written" not in text
+    assert main(["experiments", "push-recovery", "--n", "-1", "--no-plot"]) == 2
     assert "--n" in capsys.readouterr().err
 
 

@@ -8,6 +8,8 @@ from typing import Any
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
 import capturability as cap
@@ -302,3 +304,61 @@ def test_plot_and_animate(tmp_path: Path) -> None:
         assert im.n_frames == int(math.floor(1.2 * 5)) + 1
     with pytest.raises(InvalidParameterError, match="fps"):
         tr.animate(tmp_path / "x.gif", fps=0)
+
+
+# --------------------------------------------------------------------------- constraints under arbitrary requests
+
+
+@st.composite
+def random_controllers(draw: Any) -> Any:
+    """A controller replaying random requests (steps anywhere, CoPs anywhere, lunges of any torque/duration)."""
+    n = draw(st.integers(min_value=1, max_value=12))
+    coord = st.floats(-2.0, 2.0, allow_nan=False)
+    reqs = []
+    for _ in range(n):
+        kw: dict[str, Any] = {}
+        if draw(st.booleans()):
+            kw["step"] = (draw(coord), draw(coord))
+            kw["foot_yaw"] = draw(st.floats(-3.0, 3.0))
+        if draw(st.booleans()):
+            kw["cop"] = (draw(coord), draw(coord))
+        if draw(st.integers(0, 3)) == 0:
+            kw["lunge"] = draw(st.floats(-3.0, 3.0))
+            kw["lunge_torque"] = draw(st.floats(1.0, 400.0))
+            kw["lunge_duration"] = draw(st.floats(0.01, 1.0))
+        reqs.append((draw(st.floats(0.0, 1.5)), cap.Action(**kw)))
+    reqs.sort(key=lambda r: r[0])
+
+    def ctrl(t: float, state: cap.State, model: cap.GaitModel) -> cap.Action | None:
+        due = [a for (tt, a) in reqs if abs(tt - t) < 0.026]
+        return due[0] if due else None
+
+    return ctrl
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(ctrl=random_controllers(), which=st.sampled_from(["point_foot", "finite_foot", "reaction_mass", "reaction_mass_point_foot"]),
+       vx=st.floats(-1.5, 1.5), vy=st.floats(-1.5, 1.5))
+def test_constraints_hold_whatever_the_controller_asks(ctrl: Any, which: str, vx: float, vy: float) -> None:
+    m = {x.name: x for x in (PF, FF, RM, RMPF)}[which]
+    s = cap.State(com=(0.0, 0.0), com_velocity=(vx, vy), time_since_step=0.15)
+    tr = cap.simulate(m, s, ctrl, duration=1.6, control_dt=0.05, stop_on_fall=False)
+    prev_t, prev_a = -0.15, np.zeros(2)
+    for t, p in tr.steps:
+        assert t - prev_t >= m.dt_step - 1e-12  # Sec. 5.2
+        assert np.linalg.norm(np.asarray(p) - prev_a) <= m.l_max * (1 + 1e-9)
+        prev_t, prev_a = t, np.asarray(p)
+    for i in range(len(tr.times)):
+        q = closest_point_in_polygon(tr.cop[i], tr.feet[i])
+        assert np.linalg.norm(q - tr.cop[i]) <= 1e-12  # the CoP is in the stance foot (Sec. 6.2)
+    assert np.all(tr.lunge_angle <= getattr(m, "theta_max", 0.0) * (1 + 1e-9) + 1e-15)  # eq. (32)
+    assert np.all(tr.lunge_torque <= getattr(m, "tau_hip_max", 0.0) * (1 + 1e-12))
+    assert len(tr.lunges) <= 1  # once (Sec. 7)
+    if not m.has_reaction_mass:
+        np.testing.assert_array_equal(tr.cmp, tr.cop)
+    # and the motion obeys the closed form between samples with the recorded CMP (eq. 36)
+    for i in range(len(tr.times) - 1):
+        h = tr.times[i + 1] - tr.times[i]
+        if h > 1e-9 and np.array_equal(tr.ankle[i], tr.ankle[i + 1]) and np.array_equal(tr.cmp[i], tr.cmp[i + 1]):
+            want = (tr.icp[i] - tr.cmp[i]) * math.exp(m.omega0 * h) + tr.cmp[i]
+            np.testing.assert_allclose(tr.icp[i + 1], want, atol=1e-9 * max(1.0, float(np.abs(want).max())))

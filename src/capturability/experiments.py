@@ -139,7 +139,12 @@ class PushRecoveryResult:
             ax.axhline(rows[0].predicted_inf, color=colour, ls=":", lw=1)
         ax.set_xlabel("steps allowed N")
         ax.set_ylabel("largest recoverable push (N s)")
-        ax.set_xscale("log")
+        all_ns = sorted({r.n_steps for r in self.rows})
+        if all_ns and all_ns[0] >= 1:
+            ax.set_xscale("log")
+        ax.set_xticks(all_ns)
+        ax.set_xticklabels([str(n) for n in all_ns])
+        ax.minorticks_off()
         ax.set_aspect("auto")
         ax.set_title("Push recovery: simulation vs. capture limits (dotted: d_∞)")
         ax.legend(fontsize=7, loc="lower right")

@@ -299,7 +299,8 @@ class Trajectory:
                 "steps": [[t, list(p)] for t, p in self.steps],
                 "clipped": [[c.time, c.what, _jsonable(c.requested), _jsonable(c.applied)] for c in self.clipped],
                 "captured": self.captured, "capture_time": self.capture_time, "fell": self.fell,
-                "fall_time": self.fall_time}
+                "fall_time": self.fall_time, "effective_icp": self.effective_icp.tolist(),
+                "time_since_step": self.time_since_step.tolist(), "lunges": [lg.to_dict() for lg in self.lunges]}
 
     # ------------------------------------------------------------------ plotting
     def plot(self, ax: Any = None) -> Any:

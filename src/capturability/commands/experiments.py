@@ -22,7 +22,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
                     help="step budgets N (default: %(default)s)")
     pr.add_argument("--rel-tol", type=float, default=2e-4, help="relative bisection tolerance (default: %(default)s)")
     pr.add_argument("--json", action="store_true", help="machine-readable output")
-    pr.add_argument("--out", type=Path, default=None, help="folder for the plot push_recovery.png (default: no plot)")
+    pr.add_argument("--out", type=Path, default=Path("."),
+                    help="folder for the plot push_recovery.png (default: the current directory)")
+    pr.add_argument("--no-plot", action="store_true", help="do not write the plot")
     pr.set_defaults(func=run_push_recovery)
 
 
@@ -34,7 +36,7 @@ def run_push_recovery(args: argparse.Namespace) -> int:
     models = models_from_args(args)
     res = push_recovery(models, args.n_values, rel_tol=args.rel_tol)
     plot_path = None
-    if args.out is not None:
+    if not args.no_plot:
         import matplotlib
 
         matplotlib.use("Agg")
