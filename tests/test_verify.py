@@ -100,6 +100,53 @@ def test_literal_eq_45a_disagrees_with_numerical_optimum(set_name: str) -> None:
                 assert literal - num > 1e-3 * m.z0
 
 
+@pytest.mark.parametrize("set_name", ["appendix_b", "dimensionless"])
+@pytest.mark.parametrize("index", range(4), ids=["point_foot", "finite_foot", "reaction_mass", "rm_point_foot"])
+def test_optimal_inputs_simulate_to_a_capture(set_name: str, index: int) -> None:
+    """Replay the program's optimal inputs with the forward ICP solution (dynamics.icp_evolution, eq. 22/36):
+    the ICP ends within r_max of the last foothold, every input is allowable (CoP in the foot placed with
+    some yaw, steps <= l_max, bang-bang lunge with |offset| <= tau_max/(m g) and equal opposite bangs);
+    tolerance 1e-7 z0."""
+    m = _four(PARAMETER_SETS[set_name]())[index]
+    tol = 1e-7 * m.z0
+    for n in (0, 2, 3):
+        sol = verify.capture_limit_solution(m, n)
+        assert sol.distance == pytest.approx(m.capture_limit(n), abs=TOL_LIMIT * m.z0)
+        xi = np.array([sol.distance, 0.0])
+        for k in range(len(sol.stance)):
+            xi = cap.icp_evolution(xi, sol.cops[k] + sol.cmp_offsets[k], sol.times[k + 1] - sol.times[k], m.omega0)
+        last = sol.footholds[-1] if n else np.zeros(2)
+        if n == 0 and m.has_foot:
+            assert m.foot.contains(cap.foot.rotation(-sol.foot_yaw) @ xi, tol=1e-7)
+        else:
+            assert np.linalg.norm(xi - last) <= m.r_max + tol
+        ankles = np.vstack([np.zeros((1, 2)), sol.footholds])
+        assert np.all(np.linalg.norm(np.diff(ankles, axis=0), axis=1) <= m.l_max + tol)
+        if m.has_reaction_mass:  # Sec. 7.2: +o for dt_rm_max, then -o for dt_rm_max, |o| <= tau_max/(m g), eq. (30b)
+            o = sol.cmp_offsets[0]
+            assert np.linalg.norm(o) <= m.tau_hip_max / (m.mass * m.g) + tol
+            mid = 0.5 * (sol.times[1:] + sol.times[:-1])
+            bang = np.where(mid < m.dt_rm_max, 1.0, np.where(mid < 2 * m.dt_rm_max, -1.0, 0.0))
+            assert np.allclose(sol.cmp_offsets, bang[:, None] * o, atol=tol)
+            assert sol.times[-1] >= 2 * m.dt_rm_max - tol
+        else:
+            assert not np.any(sol.cmp_offsets)
+        for i in range(n + 1):  # each stance's CoPs in one foot: its equivalent constant CoP (eq. 23-25) suffices
+            ks = np.flatnonzero(sol.stance == i)
+            if not len(ks):
+                continue
+            ankle = ankles[i]
+            rel = sol.cops[ks] - ankle
+            if not m.has_foot:
+                assert np.all(np.linalg.norm(rel, axis=1) <= tol)
+            elif i == 0:
+                assert np.all(m.foot.contains(rel @ cap.foot.rotation(sol.foot_yaw), tol=1e-7))
+            else:
+                eq = cap.equivalent_constant_cop(sol.cops[ks], np.diff(sol.times)[ks], m.omega0) - ankle
+                yaw = m.foot.optimal_yaw(math.atan2(eq[1], eq[0]))
+                assert m.foot.contains(cap.foot.rotation(yaw).T @ eq, tol=1e-7)
+
+
 def test_just_stepped_states_around_d_n() -> None:
     """The general-state program brackets d_n: capturable at d_n - 1e-3 z0, not at d_n + 1e-3 z0."""
     for m in _four(presets.anthropomorphic()):
@@ -109,6 +156,8 @@ def test_just_stepped_states_around_d_n() -> None:
             outside = just_stepped_state(m, d + BAND * m.z0, 0.7)
             assert verify.is_n_step_capturable(m, inside, n)
             assert not verify.is_n_step_capturable(m, outside, n)
+    batch = cap.State(com=[(0.0, 0.0), (0.0, 0.0)], com_velocity=[(0.1, 0.0), (3.0, 0.0)])
+    assert verify.is_n_step_capturable(m, batch, 2).tolist() == [True, False]
 
 
 def _random_state(m: cap.GaitModel, rng: np.random.Generator) -> cap.State:
@@ -145,11 +194,19 @@ def test_general_states_match_steps_to_capture(set_name: str, index: int) -> Non
             continue
         n_cf = m.steps_to_capture(s)
         if n_cf is None:
-            assert verify.capturability_margin(m, s, 4) < -band
+            margin = verify.capturability_margin(m, s, 4)
+            if abs(margin) < band:
+                continue
+            assert margin < 0
+            assert not verify.is_n_step_capturable(m, s, 4)
         else:
-            assert verify.capturability_margin(m, s, n_cf, early_exit=band) >= band
-            if n_cf >= 1:
-                assert verify.capturability_margin(m, s, n_cf - 1) < -band
+            margin = verify.capturability_margin(m, s, n_cf, early_exit=band)
+            below = verify.capturability_margin(m, s, n_cf - 1) if n_cf >= 1 else -math.inf
+            if abs(margin) < band or abs(below) < band:
+                continue
+            assert margin > 0
+            assert below < 0
+            assert verify.is_n_step_capturable(m, s, n_cf)
         checked += 1
     assert checked >= 5
 

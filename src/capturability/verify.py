@@ -75,7 +75,9 @@ from .state import State
 
 __all__ = [
     "capturability_margin",
+    "LimitSolution",
     "capture_limit",
+    "capture_limit_solution",
     "capture_point_margin",
     "first_step_margin",
     "is_capture_point",
@@ -214,6 +216,8 @@ class _Program:
             self.objective_var = t
             cons.append(x[0] == xi0)
         point_foot = r_max <= 0.0
+        c: Any = None
+        v: Any = None
         if k:
             c = cp.Variable((k, 2), name="cop")
             assert self.alpha is not None and self.beta is not None and self.gamma is not None
@@ -266,6 +270,9 @@ class _Program:
             else:
                 cons.append(rel == 0 if point_foot else cp.norm(rel) <= r_max)
         self.problem = cp.Problem(cp.Maximize(self.objective_var), cons)
+        self.x, self.s = x, s
+        self.c = c if k else None
+        self.v = v if (k and lunge == "variable") else None
 
     def solve(self, edges: np.ndarray, pieces: list[_Piece], v_fixed: np.ndarray | None = None) -> float:
         """Optimal D or slack (dimensionless) for the interval edges and lunge pieces."""
@@ -380,31 +387,94 @@ def capture_limit(model: GaitModel, n: int, *, step_delays: Sequence[Any] = (0.0
         fractions = _nonneg_list("lunge_torque_fractions", lunge_torque_fractions, upper=1.0, positive=True)
     else:
         starts, fractions = [0.0], [1.0]
-    w, z0 = model.omega0, model.z0
-    foot = model.foot_or_none
-    foot0 = None if foot is None else foot.placed(np.zeros(2), -foot.toe_angle) / z0
-    r_max, l_max = model.r_max / z0, model.l_max / z0
     best = -math.inf
     cache: dict[tuple[float, ...], _Program] = {}
     for dset in delays:
-        step_times = np.cumsum(np.full(n, model.dt_step) + dset) * w
         for start in starts:
             for frac in fractions:
-                pieces: list[_Piece] = []
-                amp = 0.0
-                if model.has_reaction_mass:
-                    amp, bang = _lunge_constants(model, frac * float(model.tau_hip_max))  # type: ignore[attr-defined]
-                    pieces = _bang_bang(start * w, bang)
-                times = [0.0, *step_times.tolist()] + [t for p in pieces for t in (p.start, p.end)]
-                edges = np.unique(np.asarray(times))
-                stance = _stances_on_grid(edges, step_times)
-                key = (*stance, amp)
-                if key not in cache:
-                    cache[key] = _Program(stance=stance, n_steps=n, foot0=foot0, ankle0=np.zeros(2), r_max=r_max,
-                                          l_max=l_max, lunge="variable" if pieces else "none", lunge_amp=amp)
-                prog = cache[key]
+                prog, edges, pieces, _ = _limit_program(model, n, dset, start, frac, cache)
                 best = max(best, prog.solve(edges, pieces))
-    return best * z0
+    return best * model.z0
+
+
+def _limit_program(model: GaitModel, n: int, dset: np.ndarray, start: float, frac: float,
+                   cache: dict[tuple[float, ...], _Program]) -> tuple[_Program, np.ndarray, list[_Piece], list[int]]:
+    """The SOCP of :func:`capture_limit` for one timing (cached by interval structure and lunge size)."""
+    w, z0 = model.omega0, model.z0
+    foot = model.foot_or_none
+    foot0 = None if foot is None else foot.placed(np.zeros(2), -foot.toe_angle) / z0
+    step_times = np.cumsum(np.full(n, model.dt_step) + dset) * w
+    pieces: list[_Piece] = []
+    amp = 0.0
+    if model.has_reaction_mass:
+        amp, bang = _lunge_constants(model, frac * float(model.tau_hip_max))  # type: ignore[attr-defined]
+        pieces = _bang_bang(start * w, bang)
+    times = [0.0, *step_times.tolist()] + [t for p in pieces for t in (p.start, p.end)]
+    edges = np.unique(np.asarray(times))
+    stance = _stances_on_grid(edges, step_times)
+    key = (*stance, amp)
+    if key not in cache:
+        cache[key] = _Program(stance=stance, n_steps=n, foot0=foot0, ankle0=np.zeros(2), r_max=model.r_max / z0,
+                              l_max=model.l_max / z0, lunge="variable" if pieces else "none", lunge_amp=amp)
+    return cache[key], edges, pieces, stance
+
+
+@dataclass(frozen=True)
+class LimitSolution:
+    """An optimal solution of the :func:`capture_limit` program (SI units, ankle at the origin,
+    initial ICP on the +x axis, toe of the stance foot along +x).
+
+    Attributes
+    ----------
+    distance : float
+        The capture limit D (m).
+    times : ndarray (K + 1,)
+        Interval edges (s): 0, the step and lunge switch times, the end.
+    stance : ndarray (K,)
+        Stance index of each interval (0 before the first step).
+    cops : ndarray (K, 2)
+        CoP of each interval (m).
+    cmp_offsets : ndarray (K, 2)
+        Lunge CMP displacement of each interval (m), eq. (30b).
+    footholds : ndarray (n, 2)
+        Ankles after steps 1..n (m).
+    icp : ndarray (K + 1, 2)
+        ICP at the interval edges (m).
+    foot_yaw : float
+        Yaw of the stance-0 foot (rad).
+    """
+
+    distance: float
+    times: np.ndarray
+    stance: np.ndarray
+    cops: np.ndarray
+    cmp_offsets: np.ndarray
+    footholds: np.ndarray
+    icp: np.ndarray
+    foot_yaw: float
+
+
+def capture_limit_solution(model: GaitModel, n: int) -> LimitSolution:
+    """The optimal inputs behind :func:`capture_limit` (earliest steps, full lunge at once),
+    for simulation checks of the program."""
+    model = _check_model(model)
+    n = _check_n(n)
+    prog, edges, pieces, stance = _limit_program(model, n, np.zeros(n), 0.0, 1.0, {})
+    d = prog.solve(edges, pieces)
+    z0, w = model.z0, model.omega0
+    k = len(stance)
+    cops = np.zeros((k, 2)) if prog.c is None else np.asarray(prog.c.value)
+    v = np.zeros(2) if prog.v is None else np.asarray(prog.v.value).reshape(2)
+    mids = 0.5 * (edges[:-1] + edges[1:])
+    sign = np.zeros(k)
+    for p in pieces:
+        sign += p.sign * ((mids >= p.start) & (mids < p.end))
+    foot = model.foot_or_none
+    return LimitSolution(
+        distance=d * z0, times=edges / w, stance=np.asarray(stance, dtype=int), cops=cops * z0,
+        cmp_offsets=sign[:, None] * v[None, :] * z0,
+        footholds=np.zeros((0, 2)) if prog.s is None else np.asarray(prog.s.value) * z0,
+        icp=np.asarray(prog.x.value) * z0, foot_yaw=0.0 if foot is None else -foot.toe_angle)
 
 
 # --------------------------------------------------------------------------- general states
