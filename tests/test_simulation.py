@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 import math
 from pathlib import Path
 from typing import Any
@@ -362,3 +363,49 @@ def test_constraints_hold_whatever_the_controller_asks(ctrl: Any, which: str, vx
         if h > 1e-9 and np.array_equal(tr.ankle[i], tr.ankle[i + 1]) and np.array_equal(tr.cmp[i], tr.cmp[i + 1]):
             want = (tr.icp[i] - tr.cmp[i]) * math.exp(m.omega0 * h) + tr.cmp[i]
             np.testing.assert_allclose(tr.icp[i + 1], want, atol=1e-9 * max(1.0, float(np.abs(want).max())))
+
+
+@pytest.mark.skipif(importlib.util.find_spec("capturability.regions") is None,
+                    reason="capturability.regions (capture regions issue) is not available yet")
+def test_animation_frames_show_the_capture_regions(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import shapely
+
+    from capturability import plotting
+
+    s = cap.State(com=(0, 0), com_velocity=(1.3, 0.2), foot_yaw=0.1)
+    tr = cap.simulate(FF, s, cap.MinimumStepCapture(), duration=0.8)
+    fig, ax = plt.subplots()
+    i = int(np.flatnonzero(tr.times >= 0.1)[0])
+    tr.draw_frame(ax, i, n_max=2)
+    # the frame's regions are those of the state at that sample, updated as the state evolves
+    reg = FF.capture_regions(tr.state_at(i), n_max=2)
+    for gid, n in (("region_1", 1), ("region_2", 2), ("region_inf", math.inf)):
+        arts = plotting.find_artists(ax, gid)
+        assert arts, gid
+        if not reg[n].is_empty:
+            ext = arts[0].get_path().get_extents()
+            assert ext.x0 == pytest.approx(reg[n].bounds[0], abs=1e-9)
+    j = int(np.flatnonzero(tr.times >= 0.5)[0])
+    tr.draw_frame(ax, j, n_max=2)
+    reg_j = FF.capture_regions(tr.state_at(j), n_max=2)
+    assert not shapely.equals(reg[math.inf], reg_j[math.inf])
+    plt.close(fig)
+    tr.animate(tmp_path / "a.gif", fps=4, n_max=1, progress=True)
+    err = capsys.readouterr().err
+    assert "rendering [" in err and f"{int(0.8 * 4) + 1}/{int(0.8 * 4) + 1} frames" in err
+
+
+def test_mp4_needs_ffmpeg(tmp_path: Path) -> None:
+    import shutil
+
+    tr = cap.simulate(PF, cap.State(com=(0, 0), com_velocity=(0.1, 0)), cap.MinimumStepCapture(), duration=0.2)
+    if shutil.which("ffmpeg") is None:
+        with pytest.raises(InvalidParameterError, match="ffmpeg"):
+            tr.animate(tmp_path / "a.mp4", regions=False)
+    else:  # pragma: no cover - depends on the machine
+        out = tr.animate(tmp_path / "a.mp4", fps=5, regions=False, progress=False)
+        assert out.stat().st_size > 0

@@ -137,7 +137,10 @@ class CaptureRegionStepper:
     the distance to the point is a convex function of :math:`k` (it is the distance of a
     point to a convex cone section), minimised by golden-section search. The candidate
     maximising ``objective(point, post_step_state, model)`` is executed; after the step the
-    stepper hands over to :class:`MinimumStepCapture`.
+    stepper hands over to :class:`MinimumStepCapture`. If the region is empty (the state is
+    not n-step capturable) the stepper behaves as :class:`MinimumStepCapture` from the start.
+    A state that is already captured still gets its step (the region is then the whole
+    step disk, and the step goes where the objective is best).
 
     Parameters
     ----------

@@ -342,6 +342,55 @@ class Trajectory:
         ax.set_aspect("equal", adjustable="datalim")
         return ax
 
+    def _view(self) -> tuple[np.ndarray, np.ndarray]:
+        pad = self.model.l_max + self.model.r_max
+        lo = np.minimum(self.com.min(0), self.ankle.min(0)) - pad
+        hi = np.maximum(self.com.max(0), self.ankle.max(0)) + pad
+        centre, half = 0.5 * (lo + hi), 0.5 * float(np.max(hi - lo))  # a square view
+        return centre - half, centre + half
+
+    def draw_frame(self, ax: Any, index: int, *, regions: bool = True, n_max: int = 3, view: Any = None) -> Any:
+        """Draw sample ``index`` as one animation frame on ``ax`` (cleared first).
+
+        Shows the N-step capture regions of that state (N = 1 … ``n_max`` and ∞, gids
+        ``"region_1"`` … ``"region_inf"``) when ``regions`` and :mod:`capturability.regions`
+        is available, the step circle, the stance foot, the CoM and ICP paths so far, and
+        the CoM, ICP, CoP (and CMP during a lunge). Returns ``ax``.
+        """
+        from . import plotting
+
+        i = int(index)
+        ax.clear()
+        if regions and _regions_available():
+            try:
+                reg = self.model.capture_regions(self.state_at(i), n_max=n_max)
+                for n in sorted(reg.n_values, key=lambda n: -float(n)):
+                    gid = "region_inf" if math.isinf(n) else f"region_{int(n)}"
+                    plotting.draw_geometry(ax, reg[n], facecolor=plotting.region_colour(n), edgecolor="black",
+                                           linewidth=0.5, label=plotting.region_label(n), gid=gid,
+                                           zorder=2.0 + (0 if math.isinf(n) else 1.0 / float(n)))
+            except Exception:  # noqa: BLE001 - a frame without regions is better than no animation
+                pass
+        plotting.draw_step_circle(ax, self.ankle[i], self.model.l_max)
+        if self.feet.shape[1] > 1:
+            plotting.draw_foot(ax, self.feet[i])
+        ax.plot(*self.ankle[i], "k+", ms=10, mew=1.5, zorder=7)
+        ax.plot(self.com[: i + 1, 0], self.com[: i + 1, 1], "-", color="tab:blue", lw=1, zorder=8)
+        ax.plot(self.icp[: i + 1, 0], self.icp[: i + 1, 1], "-", color="tab:red", lw=1, zorder=8)
+        ax.plot(*self.com[i], "o", color="tab:blue", ms=7, zorder=9, label="CoM", gid="com")
+        ax.plot(*self.icp[i], "x", color="tab:red", ms=9, mew=2, zorder=9, label="ICP", gid="icp")
+        ax.plot(*self.cop[i], "^", color="tab:green", ms=6, zorder=9, label="CoP", gid="cop")
+        if self.lunge_status[i] == "in_progress":
+            ax.plot(*self.cmp[i], "s", color="tab:purple", ms=5, zorder=9, label="CMP", gid="cmp")
+        lo, hi = self._view() if view is None else view
+        ax.set_xlim(lo[0], hi[0])
+        ax.set_ylim(lo[1], hi[1])
+        ax.set_aspect("equal")
+        n_taken = sum(1 for t, p in self.steps if t < self.times[i] or (t == self.times[i] and np.array_equal(p, self.ankle[i])))
+        ax.set_title(f"{self.model.name}  t = {self.times[i]:.2f} s  steps: {n_taken}  lunge: {self.lunge_status[i]}", fontsize=9)
+        ax.legend(loc="upper left", fontsize=7)
+        return ax
+
     def animate(self, path: Any, *, fps: float = 20.0, speed: float = 1.0, regions: bool = True, n_max: int = 3,
                 progress: bool | None = None, dpi: float = 80.0) -> Any:
         """Render the trajectory to a GIF (pillow) or, for a ``.mp4`` path, an MP4 (needs ffmpeg).
@@ -362,8 +411,6 @@ class Trajectory:
         import matplotlib.pyplot as plt
         from matplotlib.animation import FFMpegWriter, FuncAnimation, PillowWriter
 
-        from . import plotting
-
         out = Path(path)
         fps = v.scalar("fps", fps, unit="1/s", positive=True)
         speed = v.scalar("speed", speed, positive=True)
@@ -375,42 +422,12 @@ class Trajectory:
         frame_times = np.minimum(t0 + np.arange(n_frames) * speed / fps, t1)
         idx = np.clip(np.searchsorted(self.times, frame_times, side="right") - 1, 0, len(self.times) - 1)
         have_regions = regions and _regions_available()
-        pad = self.model.l_max + self.model.r_max
-        lo = np.minimum(self.com.min(0), self.ankle.min(0)) - pad
-        hi = np.maximum(self.com.max(0), self.ankle.max(0)) + pad
-        centre, half = 0.5 * (lo + hi), 0.5 * float(np.max(hi - lo))  # a square view
-        lo, hi = centre - half, centre + half
+        lo, hi = self._view()
         fig, ax = plt.subplots(figsize=(6, 6))
         show = len(frame_times) > 20 if progress is None else progress
 
         def draw(k: int) -> list[Any]:
-            ax.clear()
-            i = int(idx[k])
-            if have_regions:
-                try:
-                    reg = self.model.capture_regions(self.state_at(i), n_max=n_max)
-                    for n in sorted(reg.n_values, key=lambda n: -float(n)):
-                        plotting.draw_geometry(ax, reg[n], facecolor=plotting.region_colour(n), edgecolor="black",
-                                               linewidth=0.5, label=plotting.region_label(n), gid=f"region_{n}",
-                                               zorder=2.0 + (0 if math.isinf(n) else 1.0 / float(n)))
-                except Exception:  # noqa: BLE001 - a frame without regions is better than no animation
-                    pass
-            plotting.draw_step_circle(ax, self.ankle[i], self.model.l_max)
-            plotting.draw_foot(ax, self.feet[i]) if self.feet.shape[1] > 1 else None
-            ax.plot(*self.ankle[i], "k+", ms=10, mew=1.5, zorder=7)
-            ax.plot(self.com[: i + 1, 0], self.com[: i + 1, 1], "-", color="tab:blue", lw=1, zorder=8)
-            ax.plot(self.icp[: i + 1, 0], self.icp[: i + 1, 1], "-", color="tab:red", lw=1, zorder=8)
-            ax.plot(*self.com[i], "o", color="tab:blue", ms=7, zorder=9, label="CoM")
-            ax.plot(*self.icp[i], "x", color="tab:red", ms=9, mew=2, zorder=9, label="ICP")
-            ax.plot(*self.cop[i], "^", color="tab:green", ms=6, zorder=9, label="CoP")
-            if self.lunge_status[i] == "in_progress":
-                ax.plot(*self.cmp[i], "s", color="tab:purple", ms=5, zorder=9, label="CMP")
-            ax.set_xlim(lo[0], hi[0])
-            ax.set_ylim(lo[1], hi[1])
-            ax.set_aspect("equal")
-            ax.set_title(f"{self.model.name}  t = {self.times[i]:.2f} s  steps: "
-                         f"{sum(1 for s in self.steps if s[0] <= self.times[i])}  lunge: {self.lunge_status[i]}", fontsize=9)
-            ax.legend(loc="upper left", fontsize=7)
+            self.draw_frame(ax, int(idx[k]), regions=have_regions, n_max=n_max, view=(lo, hi))
             if show:
                 _progress(k + 1, len(frame_times))
             return []
