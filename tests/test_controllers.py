@@ -214,3 +214,41 @@ def test_capture_region_stepper_default_objective_is_the_post_step_margin() -> N
     assert post.lunge.status == "in_progress"
     assert m.capture_regions(post, n_max=2).margin(2) == pytest.approx(plan["score"], rel=1e-6)
     assert plan["score"] > 0
+
+
+@needs_regions
+@pytest.mark.parametrize("name", list(MODELS))
+def test_region_stepper_realises_steps_to_capture_for_general_states(name: str) -> None:
+    """General states (mid-swing, any yaw, lunge available or in progress): stepping into the N-step region with
+    N = steps_to_capture, then minimum-step capture, stops in exactly N steps; MinimumStepCapture never needs fewer."""
+    m = MODELS[name]
+    rng = np.random.default_rng(7 + list(MODELS).index(name))  # deterministic
+    checked = 0
+    for trial in range(40):
+        lunge, tm = cap.Lunge.available(), 0.0
+        if m.has_reaction_mass and trial % 3 == 0:
+            tm, lunge = 0.5, cap.Lunge.in_progress(start_time=float(rng.uniform(0.1, 0.5)), direction=float(rng.uniform(-3, 3)))
+        s = cap.State(com=rng.uniform(-0.3, 0.3, 2), com_velocity=rng.uniform(-1.5, 1.5, 2), foot_yaw=float(rng.uniform(-3, 3)),
+                      time_since_step=float(rng.uniform(0, 0.4)), lunge=lunge, time=tm)
+        n = m.steps_to_capture(s)
+        if n is None or math.isinf(n) or n == 0 or n > 5:
+            continue
+        checked += 1
+        tr = cap.simulate(m, s, cap.CaptureRegionStepper(n, samples=12), 4.0, stop_on_capture=True, control_dt=0.05)
+        assert tr.captured and tr.n_steps == n, (trial, s)
+        tr2 = cap.simulate(m, s, cap.MinimumStepCapture(), 4.0, stop_on_capture=True, control_dt=0.05)
+        assert not (tr2.captured and tr2.n_steps < n)
+        if checked == 8:
+            break
+    assert checked >= 5
+
+
+def test_min_step_capture_on_the_figures_unit_set(figures_model: cap.LIPMReactionMass) -> None:
+    """Same exact step counts with the paper's dimensionless figure parameters and the GUI foot (any toe direction)."""
+    for m in (figures_model.point_foot(), figures_model.without_reaction_mass(), figures_model,
+              figures_model.reaction_mass_point_foot()):
+        lim = m.capture_limits(3).d_n
+        for n in range(4):
+            for direction in (0.0, 2.0):
+                want, tr = check_min_step_capture(m, lim[n], direction)
+                assert want == n and tr.captured and tr.n_steps == n, (m.name, n, direction)

@@ -862,7 +862,10 @@ def simulate(model: GaitModel, state: State, controller: Controller, duration: f
             cands.append(sim.t_allowed)
         if pending is not None:
             cands.append(pending.time)
-        t_next = min(c for c in cands if c > sim.t + eps) if any(c > sim.t + eps for c in cands) else t_end
+        # strictly later events, however close: an event within round-off of now is reached exactly
+        # (a tiny segment) rather than skipped
+        later = [c for c in cands if c > sim.t]
+        t_next = min(later) if later else t_end
         sim.propagate(min(t_next, t_end))
 
     arr = {k: np.array(val) for k, val in rec.items()}
