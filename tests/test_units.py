@@ -116,3 +116,17 @@ def test_dimensionless_model_gives_same_answers_on_dimensionless_states(name: st
                   foot_yaw=rng.uniform(-3, 3, shape), time_since_step=rng.uniform(0, 0.4, shape))
     np.testing.assert_array_equal(m.steps_to_capture(s), md.steps_to_capture(state_to_dimless(s, sc)))
     np.testing.assert_allclose(md.icp(state_to_dimless(s, sc)), m.icp(s) / m.z0, rtol=1e-13, atol=1e-15)
+
+
+def test_foot_toe_does_not_depend_on_vertex_order() -> None:
+    """The anthropomorphic rectangle has two toe corners at r_max; the toe (hence optimal_yaw) must be the same
+    for every ordering/reconstruction of the same polygon (it used to flip when the foot was scaled)."""
+    f = cap.presets.anthropomorphic_foot()
+    verts = f.vertices
+    variants = [f, f.scaled(1.0), f.scaled(2.0).scaled(0.5), cap.Foot(verts[::-1])] + [cap.Foot(np.roll(verts, k, axis=0)) for k in range(4)]
+    for g in variants:
+        np.testing.assert_allclose(g.toe, f.toe, atol=1e-15)
+        assert g.r_max == pytest.approx(f.r_max, rel=1e-15)
+        assert float(g.optimal_yaw(0.3)) == pytest.approx(float(f.optimal_yaw(0.3)), abs=1e-15)
+    assert f.r_max == pytest.approx(0.2, abs=1e-15)
+    assert np.linalg.norm(f.toe) == pytest.approx(0.2, abs=1e-15)

@@ -120,8 +120,12 @@ class Foot:
         pts.setflags(write=False)
         self._vertices = pts
         norms = np.linalg.norm(pts, axis=1)
-        self._toe_index = int(np.argmax(norms))
-        self._r_max = float(norms[self._toe_index])
+        # toe: the farthest vertex; a tie (e.g. the two front corners of a rectangle) goes to the vertex nearest
+        # the foot's x axis, then to the left (CCW) one, so that the toe does not depend on the vertex order
+        ties = np.flatnonzero(norms >= norms.max() * (1 - 1e-12))
+        ang = np.arctan2(pts[ties, 1], pts[ties, 0])
+        self._toe_index = int(ties[min(range(len(ties)), key=lambda i: (round(abs(float(ang[i])), 9), -float(ang[i])))])
+        self._r_max = float(norms.max())
 
     # -- constructors -------------------------------------------------------------
     @classmethod
