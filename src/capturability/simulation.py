@@ -25,7 +25,8 @@ but written in terms of the ICP so that an ICP resting on the CMP stays there ex
   :math:`\tau_{hip}\hat{\mathbf e}_\tau\times\hat{\mathbf e}_z/(mg)` (eq. 30b) for
   :math:`\Delta t_{RM}` and by the opposite for another :math:`\Delta t_{RM}`, with
   :math:`\tau_{hip}\le\tau_{hip,max}` and :math:`\Delta t_{RM}\le\sqrt{J\theta_{max}/\tau_{hip}}`
-  (eq. 32), once per simulation;
+  (eq. 32), once per simulation; a model built with ``allow_long_lunge=False`` also keeps
+  the whole lunge within :math:`\Delta t_s` (:math:`\Delta t_{RM} \le \Delta t_s/2`, Sec. 7);
 * pushes: velocity impulses at given times (:class:`Push`);
 * the controller's clock (every ``control_dt`` seconds) and the output samples.
 
@@ -39,12 +40,13 @@ placed on the ICP the CoM then comes to rest above it (Sec. 5.6.1, 6.5.1) — a 
 which the state is no longer capturable in any number of steps,
 ``model.is_capturable(state, math.inf)`` is false: from there on the ICP escapes whatever
 any controller does (Definition 1; the exact general-state test of
-:mod:`capturability.models`). The fall test is run whenever the controller is called and
-after every push and step.
+:mod:`capturability.models`). The fall test runs after every push, step and lunge phase
+change and at least every ``fall_check_dt`` seconds. Both are reported once, at the first
+time they happen (a captured model pushed later may still fall).
 
-Once captured, an ICP within ``capture_tol`` of the CoP (a point foot's ankle) is set
-exactly onto it, so that round-off of order 1e-16 m, amplified by :math:`e^{\omega_0 t}`, does
-not make a captured point-foot model drift away.
+Whenever no lunge is in progress and the ICP is within ``capture_tol`` of the CoP (a point
+foot's ankle), it is set exactly onto it, so that round-off of order 1e-16 m, amplified by
+:math:`e^{\omega_0 t}`, does not make a captured point-foot model drift away.
 """
 
 from __future__ import annotations
@@ -624,13 +626,18 @@ def simulate(model: GaitModel, state: State, controller: Controller, duration: f
         at the ankle.
     controller : callable
         ``controller(time, state, model) -> Action | None``, called every ``control_dt``
-        seconds and at every event (step allowed, step taken, push, lunge phase change).
+        seconds and at every event (step allowed, step taken, push, lunge phase change);
+        after a step it is called once more at the same instant, on the new stance foot
+        (whose CoP starts at its ankle). Fields of the action left at ``None`` change
+        nothing: the CoP stays where it is, a deferred step stays scheduled. The state it
+        gets has the current CoP, time since step and lunge (:class:`~capturability.Lunge`).
         An object with a ``reset()`` method is reset first.
     duration : float
         Simulated time (s), >= 0.
     pushes : sequence of Push
         Velocity impulses; their times are on the simulation clock and must not precede
-        ``state.time``.
+        ``state.time`` (pushes after the end are not applied). A push and a controller call
+        at the same time: the push comes first.
     control_dt : float
         Controller period (s), > 0.
     dt_sample : float
