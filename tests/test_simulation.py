@@ -215,6 +215,12 @@ def test_sampling_grid_and_events() -> None:
     assert np.min(np.abs(tr.times - 0.33)) < 1e-12
     st = tr.state_at(len(tr.times) - 1)
     assert isinstance(st, cap.State)
+    assert float(st.time_since_step) == pytest.approx(tr.times[-1] - tr.steps[-1][0], abs=1e-12)
+    import json
+
+    d = json.loads(json.dumps(tr.to_dict()))
+    assert len(d["times"]) == len(tr.times) and d["steps"][0][0] == tr.steps[0][0]
+    assert "steps" in repr(tr) or "step(s)" in repr(tr)
 
 
 @pytest.mark.parametrize("bad, exc, name", [(-1.0, InvalidParameterError, "duration"), (math.nan, NonFiniteError, "duration"),

@@ -270,6 +270,12 @@ class Trajectory:
     lunges: list[Lunge] = field(default_factory=list)
     time_since_step: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
+    def __repr__(self) -> str:
+        status = (f", captured at {self.capture_time:.4g} s" if self.captured else "") + (
+            f", fell at {self.fall_time:.4g} s" if self.fell else "")
+        return (f"Trajectory({self.model.name}, {len(self.times)} samples over {self.duration:.4g} s, "
+                f"{self.n_steps} step(s){status}, {len(self.clipped)} clipped request(s))")
+
     @property
     def n_steps(self) -> int:
         """Number of steps taken."""
@@ -666,6 +672,21 @@ def simulate(model: GaitModel, state: State, controller: Controller, duration: f
     ControllerError
         The controller raised (the original exception is chained) or returned something
         other than an :class:`Action` or ``None``; carries the time and the state.
+
+    Examples
+    --------
+    A 70 kg finite-foot model (Appendix B) standing on a foot just placed is pushed
+    forward with 120 N s, between the 1-step and 2-step limits
+    :math:`m\omega_0 d_1 = 105.0` and :math:`m\omega_0 d_2 = 127.9` N s:
+
+    >>> import capturability as cap
+    >>> m = cap.presets.anthropomorphic().without_reaction_mass()
+    >>> s = cap.State(com=(0, 0), com_velocity=(0, 0), foot_yaw=float(m.foot.optimal_yaw(0.0)))
+    >>> tr = cap.simulate(m, s, cap.MinimumStepCapture(), 2.0, pushes=[cap.Push(0.0, impulse=(120.0, 0.0))])
+    >>> tr.n_steps, tr.captured, tr.fell
+    (2, True, False)
+    >>> [round(t, 3) for t, _ in tr.steps]
+    [0.3, 0.6]
     """
     if not isinstance(model, GaitModel):
         raise InvalidTypeError("model", f"model must be a gait model (got {type(model).__name__})")
