@@ -114,7 +114,11 @@ def test_reaction_mass_zero_step_iff_within_lunge_margin_of_foot() -> None:
 @HYP
 @given(data=st.data())
 def test_steps_to_capture_consistent_with_is_capturable(name: str, data: st.DataObject) -> None:
-    """N = steps_to_capture(s): is_capturable(s, N) and not is_capturable(s, N - 1); None iff not inf-capturable."""
+    """N = steps_to_capture(s): is_capturable(s, N) and not is_capturable(s, N - 1); None iff not inf-capturable.
+
+    (is_capturable is decided from the same step count so that the two agree even at round-off; the test
+    guards that contract. Its agreement with the paper's d_N is checked independently above, and the step
+    count against brute force below.)"""
     m = MODELS[name]
     s = data.draw(general_states(m))
     assume(boundary_slack(m, s) > 1e-9)
@@ -405,3 +409,42 @@ def test_steps_to_capture_matches_brute_force(name: str) -> None:
     assert {1, 2, 3, None} <= answers
     if m.has_foot:
         assert 0 in answers  # the 0-step branch is exercised too
+
+
+@pytest.mark.parametrize("name", ["reaction_mass", "reaction_mass_point_foot"])
+@HYP
+@given(data=st.data(), direction=angle, torque_frac=st.floats(0.05, 1.0), elapsed=st.floats(0.0, 0.5))
+def test_available_lunge_is_at_least_as_good_as_any_lunge_started_now(name: str, data: st.DataObject, direction: float,
+                                                                       torque_frac: float, elapsed: float) -> None:
+    """An available lunge may be used at once in any direction with any torque <= tau_hip_max, so the state with
+    the lunge available needs no more steps than the same state with such a lunge just started; and a lunge
+    already over (elapsed >= its 2 bangs) is the same as a used one."""
+    m = MODELS[name]
+    s = data.draw(general_states(m)).replace(lunge=cap.Lunge.available())
+    started = s.replace(lunge=cap.Lunge.in_progress(start_time=s.time, direction=direction, torque=torque_frac * m.tau_hip_max))
+    assume(min(boundary_slack(m, s), boundary_slack(m, started)) > 1e-9)
+    assert key(m.steps_to_capture(s)) <= key(m.steps_to_capture(started))
+    d = math.sqrt(m.inertia * m.theta_max / (torque_frac * m.tau_hip_max))
+    over = s.replace(lunge=cap.Lunge.in_progress(start_time=s.time - 2 * d - elapsed, direction=direction,
+                                                 torque=torque_frac * m.tau_hip_max))
+    used = s.replace(lunge=cap.Lunge.used())
+    assume(boundary_slack(m, used) > 1e-9)
+    assert m.steps_to_capture(over) == m.steps_to_capture(used)
+
+
+@pytest.mark.parametrize("name", ["finite_foot", "reaction_mass"])
+def test_cop_inside_foot_is_accepted_and_irrelevant(name: str) -> None:
+    """Theorem 2: the analysis does not depend on the current CoP; any CoP in the (rotated, translated) foot is
+    accepted and gives the same answer, also after State.transformed."""
+    m = MODELS[name]
+    rng = np.random.default_rng(9)
+    for _ in range(30):
+        yaw, ankle = rng.uniform(-3, 3), rng.uniform(-1, 1, 2)
+        s = cap.State(com=ankle + rng.uniform(-0.5, 0.5, 2), com_velocity=rng.uniform(-1, 1, 2), ankle=ankle, foot_yaw=yaw)
+        w = rng.dirichlet(np.ones(len(m.foot.vertices)))
+        cop = w @ m.foot.placed(ankle, yaw)
+        with_cop = s.replace(cop=cop)
+        assert m.steps_to_capture(with_cop) == m.steps_to_capture(s)
+        moved = with_cop.transformed(rng.uniform(-3, 3), rng.uniform(-2, 2, 2))
+        m.check_state(moved)  # the CoP is still inside the moved foot
+        assert m.steps_to_capture(moved) == m.steps_to_capture(s) or boundary_slack(m, s) < 1e-9
