@@ -111,18 +111,20 @@ class PushRecoveryResult:
     rows: tuple[PushRecoveryRow, ...]
     mass: float
     rel_tol: float
+    unit: str = "N s"
 
     def table(self) -> str:
         """Plain-text table (N s)."""
         head = f"{'model':28s}{'N':>4s}{'simulated':>12s}{'p_N=m w0 d_N':>14s}{'rel. err':>11s}{'p_inf':>10s}"
-        lines = [f"Largest recoverable forward push (N s, m = {self.mass:g} kg), bisection in simulation "
+        mass = f"m = {self.mass:g} kg" if self.unit == "N s" else f"m = {self.mass:g}"
+        lines = [f"Largest recoverable forward push ({self.unit}, {mass}), bisection in simulation "
                  f"(rel. tol {self.rel_tol:.0e}) vs. prediction from d_N", head, "-" * len(head)]
         for r in self.rows:
             lines.append(f"{r.model:28s}{r.n_steps:4d}{r.simulated:12.4f}{r.predicted:14.4f}{r.rel_error:11.2e}{r.predicted_inf:10.4f}")
         return "\n".join(lines)
 
     def to_dict(self) -> dict[str, Any]:
-        return {"mass_kg": self.mass, "rel_tol": self.rel_tol, "unit": "N s", "rows": [r.to_dict() for r in self.rows]}
+        return {"mass_kg": self.mass, "rel_tol": self.rel_tol, "unit": self.unit, "rows": [r.to_dict() for r in self.rows]}
 
     def plot(self, ax: Any = None) -> Any:
         """Simulated (markers) and predicted (lines) largest push against N, one colour per model."""
@@ -138,7 +140,7 @@ class PushRecoveryResult:
             ax.plot(ns, [r.predicted for r in rows], "-", color=colour, lw=1, label=f"{name}: m ω0 d_N")
             ax.axhline(rows[0].predicted_inf, color=colour, ls=":", lw=1)
         ax.set_xlabel("steps allowed N")
-        ax.set_ylabel("largest recoverable push (N s)")
+        ax.set_ylabel(f"largest recoverable push ({self.unit})")
         all_ns = sorted({r.n_steps for r in self.rows})
         if all_ns and all_ns[0] >= 1:
             ax.set_xscale("log")

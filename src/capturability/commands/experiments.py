@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 from pathlib import Path
 
@@ -35,6 +36,8 @@ def run_push_recovery(args: argparse.Namespace) -> int:
         raise ValueError(f"--n values must be >= 0 (got {args.n_values})")
     models = models_from_args(args)
     res = push_recovery(models, args.n_values, rel_tol=args.rel_tol)
+    if args.preset == "paper_figures":
+        res = dataclasses.replace(res, unit="m z0 omega0 (dimensionless)")
     plot_path = None
     if not args.no_plot:
         import matplotlib
