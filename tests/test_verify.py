@@ -173,14 +173,16 @@ def _random_state(m: cap.GaitModel, rng: np.random.Generator) -> cap.State:
         if kind == 1:
             lunge = cap.Lunge.used()
         elif kind == 2:
-            lunge = cap.Lunge.in_progress(start_time=time - rng.uniform(0.0, 2.0 * m.dt_rm_max),
-                                          direction=rng.uniform(-math.pi, math.pi))
+            torque = rng.uniform(0.3, 1.0) * m.tau_hip_max
+            duration = rng.uniform(0.5, 1.0) * math.sqrt(m.inertia * m.theta_max / torque)  # eq. (32)
+            lunge = cap.Lunge.in_progress(start_time=time - rng.uniform(0.0, 2.0 * duration),
+                                          direction=rng.uniform(-math.pi, math.pi), torque=torque, duration=duration)
     return cap.State(com=com, com_velocity=(ankle + xi - com) * m.omega0, ankle=ankle,
                      foot_yaw=rng.uniform(-math.pi, math.pi), time_since_step=rng.uniform(0.0, 1.5 * m.dt_step),
                      lunge=lunge, time=time)
 
 
-@pytest.mark.parametrize("set_name", ["appendix_b", "figures"])
+@pytest.mark.parametrize("set_name", ["appendix_b", "figures", "dimensionless"])
 @pytest.mark.parametrize("index", range(4), ids=["point_foot", "finite_foot", "reaction_mass", "rm_point_foot"])
 def test_general_states_match_steps_to_capture(set_name: str, index: int) -> None:
     """steps_to_capture (wedge theory) against the SOCP with the first step time searched numerically."""

@@ -54,15 +54,28 @@ toe (farthest vertex) along the ICP direction.
 **Timing.** Step times enter the program nonlinearly, so they are fixed per program.
 :func:`capture_limit` uses the earliest steps and lets the caller try later ones
 (``step_delays``), later or weaker lunges (``lunge_delays``, ``lunge_torque_fractions``);
-the tests show none of them helps. The general-state functions search the time of the
-first step numerically (bounded grid plus :func:`scipy.optimize.minimize_scalar`) and
-take the later steps as early as possible, which is what ``step_delays`` checks for
-states just after a step.
+the tests show none of them helps. The general-state functions
+(:func:`capturability_margin`, :func:`is_n_step_capturable`, :func:`first_step_margin`)
+search the time of the first step numerically (grid over :data:`FIRST_STEP_HORIZON` /
+omega0 plus bounded :func:`scipy.optimize.minimize_scalar`), take the later steps as
+early as possible (after the first step the state is "just after a step" with a free
+yaw, the case ``step_delays`` checks) and start an available lunge at once (Sec. 7.5.1;
+``lunge_delays`` checks it). Their program has a fixed structure (one interval per
+stance, the last one running to the end of the lunge), with the stance's equivalent CoP
+(Theorem 2) as the CoP variable and :math:`\gamma_k` the exact integral of the bang
+profile over the stance, so one cvxpy problem (DPP parameters) is re-solved for every
+trial timing.
+
+:func:`capture_point_margin` decides membership in a capture region from the definition
+(min over the step time of a point-to-set distance, compared with :math:`d_{N-1}`) without
+the region construction of :mod:`capturability.regions`; :func:`first_step_margin`
+cross-checks it with the SOCP above with the first foothold fixed.
 """
 
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -93,7 +106,7 @@ FIRST_STEP_HORIZON = 4.0
 def _cvxpy() -> Any:
     try:
         import cvxpy as cp
-    except ImportError as exc:  # pragma: no cover - depends on the environment
+    except ImportError as exc:
         raise CapturabilityError(
             "capturability.verify needs cvxpy with the Clarabel solver: pip install 'cvxpy>=1.4' clarabel") from exc
     return cp
@@ -286,7 +299,12 @@ class _Program:
                 self.lunge_term.value = gamma[:, None] * np.asarray(v_fixed, dtype=float).reshape(1, 2)
         cp = self.cp
         try:
-            self.problem.solve(solver=cp.CLARABEL, **SOLVER_OPTIONS)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", UserWarning)  # "Solution may be inaccurate": retried below
+                self.problem.solve(solver=cp.CLARABEL, **SOLVER_OPTIONS)
+            if self.problem.status == cp.OPTIMAL_INACCURATE:
+                # the tight tolerances can stall on badly scaled instances: Clarabel's defaults (1e-8)
+                self.problem.solve(solver=cp.CLARABEL)
         except cp.error.SolverError as exc:
             raise SolverError(f"the convex solver (Clarabel via cvxpy) failed: {exc}") from exc
         if self.problem.status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) or self.objective_var.value is None:
