@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import zlib
 
 import numpy as np
 import pytest
@@ -40,14 +41,18 @@ def make_state(kind: str, rng: np.random.Generator) -> cap.State:
 def test_region_membership_agrees_with_definition(model: cap.GaitModel, kind: str) -> None:
     if kind == "lunge in progress" and not model.has_reaction_mass:
         pytest.skip("a lunge in progress needs a reaction-mass model")
-    rng = np.random.default_rng(abs(hash((model.name, kind))) % 2**32)
+    rng = np.random.default_rng(zlib.crc32(f"{model.name}/{kind}".encode()))
     band = 2e-4 * model.l_max  # skip points this close to a boundary (display polygons: chord_tol 1e-6 l_max)
     checked = disagree = n_inside = 0
-    for _ in range(2):
+    used = 0
+    for _ in range(12):
+        if used == 2:
+            break
         state = make_state(kind, rng)
         regions = model.capture_regions(state, n_max=2, chord_tol=1e-6 * model.l_max)
-        if regions.captured:
+        if regions.captured or regions[math.inf].is_empty:
             continue
+        used += 1
         r = model.l_max * np.sqrt(rng.uniform(0, 1, 30))
         th = rng.uniform(0, 2 * math.pi, 30)
         pts = state.ankle + np.stack([r * np.cos(th), r * np.sin(th)], -1)

@@ -47,9 +47,13 @@ wedge :math:`C = B \oplus \mathrm{cone}(B - F)` (region C). After a step to
 .. math:: \mathrm{dist}(\mathbf r_{ankle}, C) \le l_{max} + d_{N-1}^{(26a)}.
 
 For a state just after a step, ICP at distance D along the toe direction, this reduces
-to :math:`D \le d_N` of the paper. Unlike the paper's special case, the nearest point of
-C need not be reached at the earliest step time (a CoP at the heel of a long foot can
-move the ICP toward the ankle), which the wedge accounts for.
+to :math:`D \le d_N` of the paper. Along a line of sight
+:math:`\mathbf p + \lambda(\mathbf p - \mathbf c)` the distance to the ankle grows once it exceeds
+:math:`r_{max}` (its derivative is :math:`2\langle\mathbf p-\mathbf r_{ankle}, \mathbf p-\mathbf c\rangle \ge
+2\|\mathbf p-\mathbf r_{ankle}\|(\|\mathbf p-\mathbf r_{ankle}\| - r_{max})`), and every threshold
+exceeds :math:`r_{max}`, so waiting never decides capturability (:math:`\mathrm{dist}(\mathbf r_{ankle}, C)`
+and :math:`\mathrm{dist}(\mathbf r_{ankle}, B)` give the same answer); it does enlarge the capture
+regions, which use the whole wedge.
 """
 
 from __future__ import annotations
