@@ -458,3 +458,15 @@ def test_not_capturable_is_a_result_not_an_error() -> None:
     far = cap.State(com=(0.0, 0.0), com_velocity=(20.0, 0.0))
     assert RM.steps_to_capture(far) is None
     assert RM.is_capturable(far) is False
+
+
+def test_paper_recursion_rejects_bad_n() -> None:
+    import capturability as cap
+    from capturability.errors import CapturabilityError, InvalidParameterError, InvalidTypeError
+
+    m = cap.presets.anthropomorphic()
+    with pytest.raises(InvalidParameterError, match="n must be an integer") as exc:
+        m.paper_recursion(-1)
+    assert isinstance(exc.value, CapturabilityError) and isinstance(exc.value, ValueError)
+    with pytest.raises(InvalidTypeError, match="n must be a non-negative integer"):
+        m.paper_recursion(2.5)  # type: ignore[arg-type]

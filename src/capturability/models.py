@@ -237,6 +237,10 @@ class GaitModel:
         ``literal_45a=True`` iterates (45a) exactly as printed, compounding the lunge margin
         at every level (see the module docstring); it is there to expose that trap.
         """
+        if isinstance(n, bool) or not isinstance(n, (int, np.integer)):
+            raise InvalidTypeError("n", f"n must be a non-negative integer (got {n!r})")
+        if n < 0 or n > 100_000:
+            raise InvalidParameterError("n", f"n must be an integer in [0, 100000] (got {n})")
         e, lm, r, dl = self.step_ratio, self.l_max, self.r_max, self.lunge_offset_max
         d_ff = r
         d = r + dl
