@@ -92,9 +92,18 @@ class ExplorerApp:
         cx, cy = float(ex.sim.ankle[0]), float(ex.sim.ankle[1])
         self.x_range = Range1d(start=cx - span, end=cx + span, name="x_range")
         self.y_range = Range1d(start=cy - span, end=cy + span, name="y_range")
-        p = figure(frame_width=PLOT_SIZE, frame_height=PLOT_SIZE, x_range=self.x_range, y_range=self.y_range,
-                   tools="pan,wheel_zoom,reset", toolbar_location="above", title="N-step capture regions",
-                   x_axis_label="x (m)", y_axis_label="y (m)", name="plot")
+        p = figure(
+            frame_width=PLOT_SIZE,
+            frame_height=PLOT_SIZE,
+            x_range=self.x_range,
+            y_range=self.y_range,
+            tools="pan,wheel_zoom,reset",
+            toolbar_location="above",
+            title="N-step capture regions",
+            x_axis_label="x (m)",
+            y_axis_label="y (m)",
+            name="plot",
+        )
         cast(Any, p.title).text_font_size = "14px"
         self.src: dict[str, ColumnDataSource] = {}
 
@@ -105,13 +114,13 @@ class ExplorerApp:
 
         items: list[LegendItem] = []
         region_items: list[LegendItem] = []
-        self.stones_r = p.patches("xs", "ys", source=src("footholds", xs=[], ys=[]), fill_color="#d9c8a9",
-                                  line_color="#8c6d46", fill_alpha=0.9)
+        self.stones_r = p.patches("xs", "ys", source=src("footholds", xs=[], ys=[]), fill_color="#d9c8a9", line_color="#8c6d46", fill_alpha=0.9)
         items.append(LegendItem(label="stepping stones", renderers=[self.stones_r]))
         for n in reversed(N_VALUES):
             col = REGION_COLORS[n]
-            r = p.multi_polygons("xs", "ys", source=src(f"region_{KEY[n]}", xs=[], ys=[]), fill_color=col, fill_alpha=0.85,
-                                 line_color="#08306b", line_width=0.6)
+            r = p.multi_polygons(
+                "xs", "ys", source=src(f"region_{KEY[n]}", xs=[], ys=[]), fill_color=col, fill_alpha=0.85, line_color="#08306b", line_width=0.6
+            )
             rl = p.multi_line("xs", "ys", source=src(f"region_line_{KEY[n]}", xs=[], ys=[]), line_color=col, line_width=5)
             region_items.insert(0, LegendItem(label=f"{n_label(n)}-step region", renderers=[r, rl]))
         items = region_items + items
@@ -120,25 +129,38 @@ class ExplorerApp:
         items.append(LegendItem(label="earlier footprints", renderers=[fp, fpp]))
         foot = p.patch("x", "y", source=src("foot", x=[], y=[]), fill_color="#ffffff", fill_alpha=0.35, line_color="black", line_width=2)
         items.append(LegendItem(label="stance foot", renderers=[foot]))
-        circ = p.circle("x", "y", radius="r", source=src("step_circle", x=[], y=[], r=[]), fill_alpha=0, line_dash="dashed",
-                        line_color="#444444", line_width=1.2)
+        circ = p.circle(
+            "x", "y", radius="r", source=src("step_circle", x=[], y=[], r=[]), fill_alpha=0, line_dash="dashed", line_color="#444444", line_width=1.2
+        )
         items.append(LegendItem(label="step circle (l_max)", renderers=[circ]))
         trail = p.line("x", "y", source=src("trail", x=[], y=[]), line_color="#7a0177", line_width=1.5)
         items.append(LegendItem(label="CoM trajectory", renderers=[trail]))
         il = p.line("x", "y", source=src("icp_line", x=[], y=[]), line_color="#e6550d", line_dash="dotted", line_width=1.5)
         items.append(LegendItem(label="ICP line", renderers=[il]))
-        self.arrow = Arrow(end=NormalHead(size=10, fill_color="black"), line_width=2,
-                           source=src("velocity", x0=[], y0=[], x1=[], y1=[]), x_start="x0", y_start="y0", x_end="x1", y_end="y1")
+        self.arrow = Arrow(
+            end=NormalHead(size=10, fill_color="black"),
+            line_width=2,
+            source=src("velocity", x0=[], y0=[], x1=[], y1=[]),
+            x_start="x0",
+            y_start="y0",
+            x_end="x1",
+            y_end="y1",
+        )
         p.add_layout(self.arrow)
-        pend = p.scatter("x", "y", source=src("pending", x=[], y=[]), marker="circle_cross", size=16, fill_alpha=0,
-                         line_color="#d95f0e", line_width=2)
+        pend = p.scatter(
+            "x", "y", source=src("pending", x=[], y=[]), marker="circle_cross", size=16, fill_alpha=0, line_color="#d95f0e", line_width=2
+        )
         items.append(LegendItem(label="next step", renderers=[pend]))
         cop = p.scatter("x", "y", source=src("cop", x=[], y=[]), marker="square", size=10, color="#31a354")
         cmp = p.scatter("x", "y", source=src("cmp", x=[], y=[]), marker="triangle", size=11, color="#de2d26")
         icp = p.scatter("x", "y", source=src("icp", x=[], y=[]), marker="x", size=14, line_width=3, color="#e6550d")
         com = p.scatter("x", "y", source=src("com", x=[], y=[]), marker="circle", size=13, color="black")
-        items += [LegendItem(label="CoP", renderers=[cop]), LegendItem(label="CMP", renderers=[cmp]),
-                  LegendItem(label="ICP", renderers=[icp]), LegendItem(label="CoM, velocity/ω₀ (drag)", renderers=[com])]
+        items += [
+            LegendItem(label="CoP", renderers=[cop]),
+            LegendItem(label="CMP", renderers=[cmp]),
+            LegendItem(label="ICP", renderers=[icp]),
+            LegendItem(label="CoM, velocity/ω₀ (drag)", renderers=[com]),
+        ]
         # drag handles: the CoM and the tip of the velocity arrow (CoM + velocity/omega0 = the ICP)
         self.handles = src("handles", x=[], y=[])
         hr: Any = p.scatter("x", "y", source=self.handles, size=18, fill_alpha=0.0, line_color="#555555", line_dash="dotted")
@@ -147,9 +169,18 @@ class ExplorerApp:
         p.add_tools(self.drag_tool, HoverTool(renderers=markers, tooltips=[("", "$name"), ("(x, y)", "(@x{0.000}, @y{0.000}) m")]))
         for rr, nm in zip(markers, ("CoM", "ICP", "CoP", "CMP"), strict=True):
             rr.name = nm
+        p.toolbar.active_drag = self.drag_tool  # dragging the CoM / arrow tip is the default gesture; pan is in the toolbar
         self.handles.on_change("data", self._on_drag)
-        legend = Legend(items=items, location="top_left", label_text_font_size="11px", background_fill_alpha=0.8,
-                        spacing=0, padding=4, glyph_height=14, glyph_width=18)
+        legend = Legend(
+            items=items,
+            location="top_left",
+            label_text_font_size="11px",
+            background_fill_alpha=0.8,
+            spacing=0,
+            padding=4,
+            glyph_height=14,
+            glyph_width=18,
+        )
         p.add_layout(legend, "right")
         p.on_event(Tap, self._on_tap)
         self.plot = p
@@ -158,97 +189,176 @@ class ExplorerApp:
     def _build_widgets(self) -> None:
         ex = self.ex
         foot, rm = flags_of_kind(ex.kind)
-        self.w_foot = pn.widgets.Checkbox(name="enable foot", value=foot)
-        self.w_rm = pn.widgets.Checkbox(name="enable reaction mass", value=rm)
+        self.w_foot = pn.widgets.Checkbox(css_classes=["cap-foot"], name="enable foot", value=foot)
+        self.w_rm = pn.widgets.Checkbox(css_classes=["cap-rm"], name="enable reaction mass", value=rm)
         self.w_model_label = pn.pane.HTML(self._model_html(), margin=(0, 10))
         self.w_foot.param.watch(self._on_model, "value")
         self.w_rm.param.watch(self._on_model, "value")
 
-        self.w_start = pn.widgets.Toggle(name="▶ Start", value=False, button_type="success", width=100)
+        self.w_start = pn.widgets.Toggle(css_classes=["cap-start"], name="▶ Start", value=False, button_type="success", width=100)
         self.w_start.param.watch(self._on_start, "value")
-        self.w_reset = pn.widgets.Button(name="⟲ Reset", button_type="default", width=100)
+        self.w_reset = pn.widgets.Button(css_classes=["cap-reset"], name="⟲ Reset", button_type="default", width=100)
         self.w_reset.on_click(lambda e: self._do(self.ex.reset))
-        self.w_speed = pn.widgets.FloatSlider(name="speed (× real time)", start=0.05, end=2.0, step=0.05, value=1.0, width=280)
+        self.w_speed = pn.widgets.FloatSlider(
+            css_classes=["cap-speed"], name="speed (× real time)", start=0.05, end=2.0, step=0.05, value=1.0, width=280
+        )
         self.w_speed.param.watch(lambda e: setattr(self.ex.options, "speed", float(e.new)), "value")
         self.w_clock = pn.pane.HTML("", margin=(0, 10), name="clock")
 
-        self.w_mode = pn.widgets.RadioButtonGroup(name="click sets", options=["step", "CoP", "stone"], value="step",
-                                                  button_type="primary", button_style="outline", width=280)
-        self.w_stone_size = pn.widgets.FloatInput(name="stone size (m)", value=round(0.25 * ex.model.l_max, 4), step=0.01, start=1e-3, width=130)
+        self.w_mode = pn.widgets.RadioButtonGroup(
+            css_classes=["cap-mode"],
+            name="click sets",
+            options=["step", "CoP", "stone"],
+            value="step",
+            button_type="primary",
+            button_style="outline",
+            width=280,
+        )
+        self.w_stone_size = pn.widgets.FloatInput(
+            css_classes=["cap-stone-size"], name="stone size (m)", value=round(0.25 * ex.model.l_max, 4), step=0.01, start=1e-3, width=130
+        )
 
-        self.w_lunge = pn.widgets.Button(name="Lunge", button_type="warning", width=100)
+        self.w_lunge = pn.widgets.Button(css_classes=["cap-lunge"], name="Lunge", button_type="warning", width=100)
         self.w_lunge.on_click(lambda e: self._do(self.ex.start_lunge))
-        self.w_lunge_angle = pn.widgets.FloatSlider(name="lunge angle (rad)", start=0.0, end=round(2 * math.pi, 4), step=0.01,
-                                                    value=0.0, width=280)
+        self.w_lunge_angle = pn.widgets.FloatSlider(
+            css_classes=["cap-lunge-angle"], name="lunge angle (rad)", start=0.0, end=round(2 * math.pi, 4), step=0.01, value=0.0, width=280
+        )
         self.w_lunge_angle.param.watch(lambda e: self._set_option("lunge_angle", float(e.new)), "value")
-        self.w_opt_lunge = pn.widgets.Checkbox(name="optimal lunge angle", value=ex.options.optimal_lunge)
+        self.w_opt_lunge = pn.widgets.Checkbox(css_classes=["cap-opt-lunge"], name="optimal lunge angle", value=ex.options.optimal_lunge)
         self.w_opt_lunge.param.watch(lambda e: self._set_option("optimal_lunge", bool(e.new)), "value")
 
-        self.w_opt_cop = pn.widgets.Checkbox(name="optimal CoP placement", value=ex.options.optimal_cop)
+        self.w_opt_cop = pn.widgets.Checkbox(css_classes=["cap-opt-cop"], name="optimal CoP placement", value=ex.options.optimal_cop)
         self.w_opt_cop.param.watch(lambda e: self._set_option("optimal_cop", bool(e.new)), "value")
-        self.w_opt_yaw = pn.widgets.Checkbox(name="optimal foot orientation", value=ex.options.optimal_yaw)
+        self.w_opt_yaw = pn.widgets.Checkbox(css_classes=["cap-opt-yaw"], name="optimal foot orientation", value=ex.options.optimal_yaw)
         self.w_opt_yaw.param.watch(lambda e: self._set_option("optimal_yaw", bool(e.new)), "value")
-        self.w_auto = pn.widgets.Checkbox(name="automatic capture", value=ex.options.auto_capture)
+        self.w_auto = pn.widgets.Checkbox(css_classes=["cap-auto"], name="automatic capture", value=ex.options.auto_capture)
         self.w_auto.param.watch(lambda e: self._set_option("auto_capture", bool(e.new)), "value")
 
-        self.w_push_dir = pn.widgets.FloatSlider(name="push direction (rad)", start=0.0, end=round(2 * math.pi, 4), step=0.01, value=0.0, width=280)
-        self.w_push_mag = pn.widgets.FloatInput(name="push impulse (N s)", value=round(0.2 * ex.model.mass_value * ex.model.z0 * ex.omega0, 4),
-                                                step=0.1, start=0.0, width=130)
-        self.w_push = pn.widgets.Button(name="Push", button_type="danger", width=100)
+        self.w_push_dir = pn.widgets.FloatSlider(
+            css_classes=["cap-push-dir"], name="push direction (rad)", start=0.0, end=round(2 * math.pi, 4), step=0.01, value=0.0, width=280
+        )
+        self.w_push_mag = pn.widgets.FloatInput(
+            css_classes=["cap-push-mag"],
+            name="push impulse (N s)",
+            value=round(0.2 * ex.model.mass_value * ex.model.z0 * ex.omega0, 4),
+            step=0.1,
+            start=0.0,
+            width=130,
+        )
+        self.w_push = pn.widgets.Button(css_classes=["cap-push"], name="Push", button_type="danger", width=100)
         self.w_push.on_click(lambda e: self._do(lambda: self.ex.push(float(self.w_push_dir.value or 0.0), float(self.w_push_mag.value or 0.0))))
 
         # parameters (physical units)
-        self.w_preset = pn.widgets.Select(name="preset", options=list(PRESETS), value=ex.params.preset, width=280)
+        self.w_preset = pn.widgets.Select(css_classes=["cap-preset"], name="preset", options=list(PRESETS), value=ex.params.preset, width=280)
         self.w_preset.param.watch(self._on_preset, "value")
         self.w_params: dict[str, pn.widgets.FloatInput] = {}
-        labels = {"z0": "z0 CoM height (m)", "l_max": "l_max max step length (m)", "dt_step": "Δt_s min step time (s)",
-                  "g": "g gravity (m/s²)", "r_max": "r_max foot size (m)", "mass": "m mass (kg)",
-                  "inertia": "J inertia (kg m²)", "theta_max": "θ_max angle limit (rad)", "tau_hip_max": "τ_hip,max torque (N m)"}
+        labels = {
+            "z0": "z0 CoM height (m)",
+            "l_max": "l_max max step length (m)",
+            "dt_step": "Δt_s min step time (s)",
+            "g": "g gravity (m/s²)",
+            "r_max": "r_max foot size (m)",
+            "mass": "m mass (kg)",
+            "inertia": "J inertia (kg m²)",
+            "theta_max": "θ_max angle limit (rad)",
+            "tau_hip_max": "τ_hip,max torque (N m)",
+        }
         for k, lab in labels.items():
-            self.w_params[k] = pn.widgets.FloatInput(name=lab, value=round(float(getattr(ex.params, k)), 6), step=0.01, width=135)
-        self.w_long = pn.widgets.Checkbox(name="allow_long_lunge (lunge may outlast Δt_s)", value=ex.params.allow_long_lunge)
-        self.w_apply = pn.widgets.Button(name="Apply parameters", button_type="primary", width=160)
+            self.w_params[k] = pn.widgets.FloatInput(
+                name=lab, css_classes=[f"cap-param-{k}"], value=round(float(getattr(ex.params, k)), 6), step=0.01, width=135
+            )
+        self.w_long = pn.widgets.Checkbox(
+            css_classes=["cap-long"], name="allow_long_lunge (lunge may outlast Δt_s)", value=ex.params.allow_long_lunge
+        )
+        self.w_apply = pn.widgets.Button(css_classes=["cap-apply"], name="Apply parameters", button_type="primary", width=160)
         self.w_apply.on_click(lambda e: self._on_apply())
 
         # footholds, export, load
-        self.w_use_stones = pn.widgets.Checkbox(name="clip regions to stepping stones", value=ex.options.use_footholds)
+        self.w_use_stones = pn.widgets.Checkbox(
+            css_classes=["cap-use-stones"], name="clip regions to stepping stones", value=ex.options.use_footholds
+        )
         self.w_use_stones.param.watch(lambda e: self._set_option("use_footholds", bool(e.new)), "value")
-        self.w_clear_stones = pn.widgets.Button(name="Clear stones", width=110)
+        self.w_clear_stones = pn.widgets.Button(css_classes=["cap-clear-stones"], name="Clear stones", width=110)
         self.w_clear_stones.on_click(lambda e: self._do(self.ex.footholds.clear))
-        self.w_load_stones = pn.widgets.FileInput(accept=".json", name="load stones (JSON)", width=280)
+        self.w_load_stones = pn.widgets.FileInput(css_classes=["cap-load-stones"], accept=".json", name="load stones (JSON)", width=280)
         self.w_load_stones.param.watch(self._on_load_stones, "value")
-        self.w_png = pn.widgets.FileDownload(callback=lambda: self._export("png"), filename="capture_regions.png",
-                                             label="PNG", button_type="light", width=85, embed=False)
-        self.w_svg = pn.widgets.FileDownload(callback=lambda: self._export("svg"), filename="capture_regions.svg",
-                                             label="SVG", button_type="light", width=85, embed=False)
-        self.w_json = pn.widgets.FileDownload(callback=self._export_json, filename="capturability_state.json",
-                                              label="state JSON", button_type="light", width=100, embed=False)
-        self.w_load = pn.widgets.FileInput(accept=".json", name="load state (JSON)", width=280)
+        self.w_png = pn.widgets.FileDownload(
+            css_classes=["cap-png"],
+            callback=lambda: self._export("png"),
+            filename="capture_regions.png",
+            label="PNG",
+            button_type="light",
+            width=85,
+            embed=False,
+        )
+        self.w_svg = pn.widgets.FileDownload(
+            css_classes=["cap-svg"],
+            callback=lambda: self._export("svg"),
+            filename="capture_regions.svg",
+            label="SVG",
+            button_type="light",
+            width=85,
+            embed=False,
+        )
+        self.w_json = pn.widgets.FileDownload(
+            css_classes=["cap-json"],
+            callback=self._export_json,
+            filename="capturability_state.json",
+            label="state JSON",
+            button_type="light",
+            width=100,
+            embed=False,
+        )
+        self.w_load = pn.widgets.FileInput(css_classes=["cap-load"], accept=".json", name="load state (JSON)", width=280)
         self.w_load.param.watch(self._on_load_state, "value")
-        self.w_share = pn.widgets.TextInput(name="share this view (URL query)", value="", width=600, disabled=False)
+        self.w_share = pn.widgets.TextInput(css_classes=["cap-share"], name="share this view (URL query)", value="", width=600, disabled=False)
 
         self.w_error = pn.pane.Alert(self.error_text, alert_type="danger", visible=bool(self.error_text), width=620, name="error")
         self.w_hint = pn.pane.Alert(HELP, alert_type="info", visible=True, width=620, height=52, name="hint", margin=(0, 10))
         self.w_info = pn.pane.HTML("", width=620, css_classes=["cap-info"], stylesheets=[STYLE], name="info")
 
         sidebar = pn.Column(
-            pn.pane.Markdown("### Model"), self.w_foot, self.w_rm, self.w_model_label,
-            pn.pane.Markdown("### Simulation"), pn.Row(self.w_start, self.w_reset), self.w_speed, self.w_clock,
-            pn.pane.Markdown("Click in the plot sets:"), self.w_mode,
+            pn.pane.Markdown("### Model"),
+            self.w_foot,
+            self.w_rm,
+            self.w_model_label,
+            pn.pane.Markdown("### Simulation"),
+            pn.Row(self.w_start, self.w_reset),
+            self.w_speed,
+            self.w_clock,
+            pn.pane.Markdown("Click in the plot sets:"),
+            self.w_mode,
             pn.pane.Markdown("Shift-, Ctrl- or Alt-click inside the foot sets the CoP.", styles={"font-size": "12px"}),
-            pn.pane.Markdown("### Lunge"), pn.Row(self.w_lunge, self.w_opt_lunge), self.w_lunge_angle,
-            pn.pane.Markdown("### Options"), self.w_opt_cop, self.w_opt_yaw, self.w_auto,
-            pn.pane.Markdown("### Push"), self.w_push_dir, pn.Row(self.w_push_mag, self.w_push),
-            width=320)
+            pn.pane.Markdown("### Lunge"),
+            pn.Row(self.w_lunge, self.w_opt_lunge),
+            self.w_lunge_angle,
+            pn.pane.Markdown("### Options"),
+            self.w_opt_cop,
+            self.w_opt_yaw,
+            self.w_auto,
+            pn.pane.Markdown("### Push"),
+            self.w_push_dir,
+            pn.Row(self.w_push_mag, self.w_push),
+            width=320,
+        )
         params_col = pn.Column(
-            pn.pane.Markdown("### Parameters (physical units)"), self.w_preset,
-            pn.GridBox(*self.w_params.values(), ncols=2), self.w_long, self.w_apply,
-            pn.pane.Markdown("### Stepping stones"), self.w_use_stones, pn.Row(self.w_stone_size, self.w_clear_stones),
+            pn.pane.Markdown("### Parameters (physical units)"),
+            self.w_preset,
+            pn.GridBox(*self.w_params.values(), ncols=2),
+            self.w_long,
+            self.w_apply,
+            pn.pane.Markdown("### Stepping stones"),
+            self.w_use_stones,
+            pn.Row(self.w_stone_size, self.w_clear_stones),
             self.w_load_stones,
-            pn.pane.Markdown("### Export / load"), pn.Row(self.w_png, self.w_svg, self.w_json), self.w_load,
-            width=320)
-        main = pn.Column(pn.pane.Markdown("## Capture-region explorer (Koolen et al. 2012)"), self.w_error, self.w_hint,
-                         self.plot, self.w_info, self.w_share)
+            pn.pane.Markdown("### Export / load"),
+            pn.Row(self.w_png, self.w_svg, self.w_json),
+            self.w_load,
+            width=320,
+        )
+        main = pn.Column(
+            pn.pane.Markdown("## Capture-region explorer (Koolen et al. 2012)"), self.w_error, self.w_hint, self.plot, self.w_info, self.w_share
+        )
         self.layout = pn.Row(sidebar, main, params_col, name="capturability explorer")
 
     # ------------------------------------------------------------------ callbacks
@@ -357,8 +467,9 @@ class ExplorerApp:
         if not np.allclose(com, old_com) and np.allclose(tip, old_icp):
             tip = tip + (com - old_com)  # dragging the CoM carries its velocity arrow along
         self.ex.set_com(com, (tip - com) * self.ex.omega0)
-        self.ex.message = f"CoM set to ({com[0]:.3f}, {com[1]:.3f}) m, velocity ({(tip - com)[0] * self.ex.omega0:.3f}, " \
-                          f"{(tip - com)[1] * self.ex.omega0:.3f}) m/s."
+        self.ex.message = (
+            f"CoM set to ({com[0]:.3f}, {com[1]:.3f}) m, velocity ({(tip - com)[0] * self.ex.omega0:.3f}, {(tip - com)[1] * self.ex.omega0:.3f}) m/s."
+        )
         self.redraw()
 
     def _on_preset(self, event: Any) -> None:
@@ -378,12 +489,10 @@ class ExplorerApp:
         self._show_error("")
         self.redraw()
 
-
     def _on_apply(self) -> None:
         cur = self.ex.params
         # keep the exact value of a parameter whose (rounded) field was not edited
-        vals: dict[str, Any] = {k: (getattr(cur, k) if w.value == round(float(getattr(cur, k)), 6) else w.value)
-                                for k, w in self.w_params.items()}
+        vals: dict[str, Any] = {k: (getattr(cur, k) if w.value == round(float(getattr(cur, k)), 6) else w.value) for k, w in self.w_params.items()}
         vals["allow_long_lunge"] = bool(self.w_long.value)
         vals["preset"] = self.w_preset.value
         try:
@@ -404,7 +513,7 @@ class ExplorerApp:
             if isinstance(data, dict):
                 data = data.get("footholds", data.get("stones"))
             if not isinstance(data, list):
-                raise ValueError("a stones file holds a list of polygons [[x, y], ...] (m) or {\"footholds\": [...]}")
+                raise ValueError('a stones file holds a list of polygons [[x, y], ...] (m) or {"footholds": [...]}')
             stones = []
             for poly in data:
                 before = len(self.ex.footholds)
@@ -472,8 +581,10 @@ class ExplorerApp:
         data: dict[str, dict[str, Any]] = {}
         for n in N_VALUES:
             polys = R.polygons.get(n, [])
-            data[f"region_{KEY[n]}"] = {"xs": [[[list(r[0]) for r in poly] for poly in polys]] if polys else [],
-                                        "ys": [[[list(r[1]) for r in poly] for poly in polys]] if polys else []}
+            data[f"region_{KEY[n]}"] = {
+                "xs": [[[list(r[0]) for r in poly] for poly in polys]] if polys else [],
+                "ys": [[[list(r[1]) for r in poly] for poly in polys]] if polys else [],
+            }
             lines = R.lines.get(n, [])
             data[f"region_line_{KEY[n]}"] = {"xs": [ln[0] for ln in lines], "ys": [ln[1] for ln in lines]}
         data["footholds"] = {"xs": [p[:, 0].tolist() for p in ex.footholds], "ys": [p[:, 1].tolist() for p in ex.footholds]}
@@ -498,24 +609,29 @@ class ExplorerApp:
         doc = pn.state.curdoc
         self._syncing = True
         try:
+            # one combined message for the plot's sources; Panel's panes are updated outside the
+            # hold (inside it Panel may drop a pane update)
             if doc is not None and doc.session_context is not None:
                 with pn.io.hold(doc):
-                    self._apply(data, R)
+                    for name, d in data.items():
+                        self.src[name].data = d
             else:
-                self._apply(data, R)
+                for name, d in data.items():
+                    self.src[name].data = d
+            self._apply_panes(R)
         finally:
             self._syncing = False
         if update_url:
             self._update_url()
 
-    def _apply(self, data: dict[str, dict[str, Any]], R: Any) -> None:
-        for name, d in data.items():
-            self.src[name].data = d
+    def _apply_panes(self, R: Any) -> None:
         ex = self.ex
         s = ex.sim
         status = "falling" if s.fell else ("running" if self.running else "paused")
-        self.w_clock.object = (f'<span id="clock" data-time="{s.t:.6f}" data-stance="{s.stance}" data-frames="{self.frames}">'
-                               f"t = <b>{s.t:.2f} s</b> &nbsp; stance <b>{s.stance}</b> &nbsp; ({status})</span>")
+        self.w_clock.object = (
+            f'<span id="clock" data-time="{s.t:.6f}" data-stance="{s.stance}" data-frames="{self.frames}">'
+            f"t = <b>{s.t:.2f} s</b> &nbsp; stance <b>{s.stance}</b> &nbsp; ({status})</span>"
+        )
         self.w_lunge.disabled = not (ex.model.has_reaction_mass and s.lunge.status == "available")
         self.w_lunge_angle.disabled = self.w_opt_lunge.value
         self.w_info.object = self._info_html(R)
@@ -539,14 +655,16 @@ class ExplorerApp:
         mrow = "".join(f'<td id="margin-{KEY[n]}" data-value="{R.margins.get(n, 0.0):.9g}">{R.margins.get(n, 0.0):.4f}</td>' for n in N_VALUES)
         lunge = ex.sim.lunge.status if ex.model.has_reaction_mass else "—"
         err = f'<div id="region-error" style="color:#b00">{html.escape(R.error)}</div>' if R.error else ""
-        return (f'<div><b>Capture limits</b> (m): <table><tr>{head}</tr><tr>{row}</tr></table>'
-                f'<b>Capturability margins</b> (region areas, m²): <table><tr>{mhead}</tr><tr>{mrow}</tr></table>'
-                f'<p>non-empty regions: <b id="region-count">{R.count}</b> &nbsp; steps needed: <b id="steps-needed">{steps_txt}</b>'
-                f' &nbsp; |ICP − ankle| = <span id="icp-distance">{dist:.4f}</span> m &nbsp; lunge: <span id="lunge-status">{lunge}</span></p>'
-                f'<p style="font-size:12px">CoM (<span id="com-pos">{ex.sim.com[0]:.4f}, {ex.sim.com[1]:.4f}</span>) m, '
-                f'velocity ({ex.sim.vel[0]:.4f}, {ex.sim.vel[1]:.4f}) m/s, ICP (<span id="icp-pos">{icp[0]:.4f}, {icp[1]:.4f}</span>) m, '
-                f'CoP (<span id="cop-pos">{ex.sim.cop[0]:.4f}, {ex.sim.cop[1]:.4f}</span>) m, '
-                f'ankle (<span id="ankle-pos">{ex.sim.ankle[0]:.4f}, {ex.sim.ankle[1]:.4f}</span>) m</p>{err}</div>')
+        return (
+            f"<div><b>Capture limits</b> (m): <table><tr>{head}</tr><tr>{row}</tr></table>"
+            f"<b>Capturability margins</b> (region areas, m²): <table><tr>{mhead}</tr><tr>{mrow}</tr></table>"
+            f'<p>non-empty regions: <b id="region-count">{R.count}</b> &nbsp; steps needed: <b id="steps-needed">{steps_txt}</b>'
+            f' &nbsp; |ICP − ankle| = <span id="icp-distance">{dist:.4f}</span> m &nbsp; lunge: <span id="lunge-status">{lunge}</span></p>'
+            f'<p style="font-size:12px">CoM (<span id="com-pos">{ex.sim.com[0]:.4f}, {ex.sim.com[1]:.4f}</span>) m, '
+            f'velocity ({ex.sim.vel[0]:.4f}, {ex.sim.vel[1]:.4f}) m/s, ICP (<span id="icp-pos">{icp[0]:.4f}, {icp[1]:.4f}</span>) m, '
+            f'CoP (<span id="cop-pos">{ex.sim.cop[0]:.4f}, {ex.sim.cop[1]:.4f}</span>) m, '
+            f'ankle (<span id="ankle-pos">{ex.sim.ankle[0]:.4f}, {ex.sim.ankle[1]:.4f}</span>) m</p>{err}</div>'
+        )
 
     def _update_url(self) -> None:
         q = self.ex.to_query()

@@ -39,7 +39,8 @@ def _configure() -> Any:
     os.environ["BOKEH_RESOURCES"] = "server"
     import panel as pn
 
-    pn.config.param.update(inline=True)
+    cfg: Any = pn.config
+    cfg.inline = True
     pn.extension(inline=True, notifications=False)
     return pn
 

@@ -1,0 +1,115 @@
+"""Helpers of the browser tests and the GUI benchmark: a server subprocess and headless Chromium.
+
+The browser is always Debian's ``/usr/bin/chromium`` (installed by ``make system-deps``),
+never a downloaded one, with networking features that could reach the internet switched off.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+from urllib.parse import urlparse
+
+CHROMIUM = "/usr/bin/chromium"
+CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+                 "--disable-background-networking", "--disable-component-update", "--disable-sync"]
+ROOT = Path(__file__).resolve().parents[1]
+
+#: JavaScript: page (viewport) pixel of a data point (m) in the explorer's plot.
+JS_DATA_TO_PAGE = """([x, y]) => {
+  const m = Bokeh.documents[0].get_model_by_name('plot'); const v = Bokeh.index.find_one(m);
+  const r = v.canvas_view.el.getBoundingClientRect();
+  return [r.left + v.frame.x_scale.compute(x), r.top + v.frame.y_scale.compute(y)]; }"""
+#: JavaScript: size of one pixel in data units (m) and the plot frame's clip rectangle on the page.
+JS_FRAME = """() => {
+  const m = Bokeh.documents[0].get_model_by_name('plot'); const v = Bokeh.index.find_one(m);
+  const r = v.canvas_view.el.getBoundingClientRect(); const b = v.frame.bbox;
+  const xr = m.x_range;
+  return {x: r.left + b.left, y: r.top + b.top, width: b.width, height: b.height,
+          m_per_px: (xr.end - xr.start) / b.width, canvas: {x: r.left, y: r.top, width: r.width, height: r.height}}; }"""
+#: JavaScript: the data of a named ColumnDataSource.
+JS_SOURCE = """(name) => { const s = Bokeh.documents[0].get_model_by_name(name); const d = {};
+  const entries = (s.data instanceof Map) ? Array.from(s.data.entries()) : Object.entries(s.data);
+  for (const [k, v] of entries) d[k] = Array.from(v, (e) => (e && e.length !== undefined && typeof e !== 'string') ? Array.from(e) : e);
+  return d; }"""
+#: JavaScript: count the changes of named sources (``window.__changes[name]``, ``window.__changed_at[name]``).
+JS_WATCH = """(names) => { window.__changes = window.__changes || {}; window.__changed_at = window.__changed_at || {};
+  for (const name of names) { const s = Bokeh.documents[0].get_model_by_name(name); window.__changes[name] = 0;
+    const bump = () => { window.__changes[name] += 1; const t = performance.now();
+      requestAnimationFrame(() => { window.__changed_at[name] = performance.now(); window.__changed_at_raw = t; }); };
+    s.connect(s.properties.data.change, bump); s.connect(s.streaming, bump); s.connect(s.patching, bump); } }"""
+
+
+def chromium_available() -> bool:
+    return os.path.exists(CHROMIUM) and shutil.which(CHROMIUM) is not None
+
+
+def launch(pw: Any) -> Any:
+    """Headless Debian Chromium through Playwright (never a downloaded browser)."""
+    return pw.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS, headless=True)
+
+
+def is_loopback(url: str) -> bool:
+    if url.startswith(("data:", "blob:", "about:")):
+        inner = url.split(":", 1)[1]
+        return url.startswith(("data:", "about:")) or is_loopback(inner)
+    host = urlparse(url).hostname or ""
+    return host in ("127.0.0.1", "localhost", "::1")
+
+
+@contextmanager
+def gui_server(timeout: float = 60.0) -> Iterator[str]:
+    """Run ``capturability gui --no-browser --port 0`` in a subprocess; yield its URL."""
+    exe = [sys.executable, "-m", "capturability.cli", "gui", "--no-browser", "--port", "0", "--host", "127.0.0.1"]
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    proc = subprocess.Popen(exe, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=str(ROOT), env=env)
+    url = None
+    lines: list[str] = []
+    t0 = time.monotonic()
+    try:
+        assert proc.stdout is not None
+        while time.monotonic() - t0 < timeout:
+            line = proc.stdout.readline()
+            if not line:
+                if proc.poll() is not None:
+                    break
+                continue
+            lines.append(line)
+            m = re.search(r"running at (http://\S+)", line)
+            if m:
+                url = m.group(1)
+                break
+        if url is None:
+            raise RuntimeError("the GUI server did not start:\n" + "".join(lines))
+        yield url
+    finally:
+        proc.terminate()
+        try:
+            proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait(timeout=10)
+
+
+def data_to_page(page: Any, x: float, y: float) -> tuple[float, float]:
+    px, py = page.evaluate(JS_DATA_TO_PAGE, [x, y])
+    return float(px), float(py)
+
+
+def source(page: Any, name: str) -> dict[str, Any]:
+    return dict(page.evaluate(JS_SOURCE, name))
+
+
+def wait_ready(page: Any, timeout: float = 30_000) -> None:
+    """Wait until the explorer's panel and plot are rendered."""
+    page.locator("#region-count").wait_for(timeout=timeout)
+    page.wait_for_function("() => window.Bokeh && Bokeh.documents.length > 0 && Bokeh.documents[0].get_model_by_name('plot') "
+                           "&& Bokeh.index.find_one(Bokeh.documents[0].get_model_by_name('plot'))", timeout=timeout)
