@@ -12,6 +12,7 @@ and a shareable URL.
 
 from __future__ import annotations
 
+import contextlib
 import html
 import io
 import json
@@ -22,12 +23,13 @@ from urllib.parse import urlencode
 
 import numpy as np
 import panel as pn
-from bokeh.events import Tap
-from bokeh.models import ColumnDataSource, HoverTool, PointDrawTool, Range1d
+from bokeh.events import DoubleTap, Tap
+from bokeh.models import ColumnDataSource, HoverTool, InlineStyleSheet, PointDrawTool, Range1d
 from bokeh.models.annotations import Arrow as _Arrow
 from bokeh.models.annotations import Legend as _Legend
 from bokeh.models.annotations import LegendItem as _LegendItem
 from bokeh.models.annotations.arrows import NormalHead
+from bokeh.models.widgets.markups import Div
 from bokeh.plotting import figure
 
 from ..errors import CapturabilityError, LungeConstraintError
@@ -43,14 +45,45 @@ Legend: Any = _Legend
 LegendItem: Any = _LegendItem
 
 FRAME_PERIOD_MS = 30  # animation period (33 frames per second)
+PANE_PERIOD_S = 0.25  # while animating, the text panels are refreshed 4 times a second (the plot every frame)
 PLOT_SIZE = 620
-HELP = "Click in the plot to choose the next step (inside the dashed step circle); Shift-click in the foot sets the CoP."
+HELP = "Click in the plot: the next step (inside the dashed step circle). Shift-click in the foot: the CoP."
 KEY = {1: "1", 2: "2", 3: "3", 4: "4", math.inf: "inf"}
 STYLE = """
-.cap-info table {border-collapse: collapse; font-size: 13px;}
-.cap-info td, .cap-info th {padding: 2px 8px; border-bottom: 1px solid #ddd; text-align: right;}
-.cap-info th {background: #f3f3f3;}
+table {border-collapse: collapse; font-size: 13px;}
+td, th {padding: 2px 8px; border-bottom: 1px solid #ddd; text-align: right;}
+th {background: #f3f3f3;}
 """
+
+
+class _Text:
+    """A Bokeh ``Div`` whose text is set directly: one cheap property change per update.
+
+    (Updating a Panel HTML pane can make Panel resend its stylesheets, which costs the
+    browser tens of milliseconds each time.)
+    """
+
+    def __init__(self, text: str, width: int, height: int | None = None, css: str = "") -> None:
+        sheets: list[Any] = [InlineStyleSheet(css=css)] if css else []
+        self.div = Div(text=text, width=width, height=height, margin=(0, 10, 0, 10), stylesheets=sheets)
+        self.panel = pn.pane.Bokeh(self.div)
+
+    @property
+    def object(self) -> str:
+        return str(self.div.text)
+
+    @object.setter
+    def object(self, text: str) -> None:
+        if self.div.text != text:
+            self.div.text = text
+
+
+def _hint_html(text: str, kind: str) -> str:
+    bg, fg, border = ("#fff3cd", "#664d03", "#ffe69c") if kind == "warning" else ("#cff4fc", "#055160", "#9eeaf9")
+    return (
+        f'<div id="hint" data-kind="{kind}" style="background:{bg};color:{fg};border:1px solid {border};border-radius:5px;'
+        f'padding:8px 12px;font-size:13px;width:590px">{html.escape(text)}</div>'
+    )
 
 
 def _fmt(x: float, nd: int = 4) -> str:
@@ -79,6 +112,8 @@ class ExplorerApp:
         self._last_tick = 0.0
         self._cb: Any = None
         self._syncing = False
+        self._sent: dict[str, Any] = {}
+        self._last_panes = 0.0
         self.frames = 0
         self._build_plot()
         self._build_widgets()
@@ -183,6 +218,8 @@ class ExplorerApp:
         )
         p.add_layout(legend, "right")
         p.on_event(Tap, self._on_tap)
+        # BokehJS turns a second tap within 300 ms (anywhere) into a double tap: treat it as a tap too
+        p.on_event(DoubleTap, self._on_tap)
         self.plot = p
 
     # ------------------------------------------------------------------ widgets
@@ -191,7 +228,7 @@ class ExplorerApp:
         foot, rm = flags_of_kind(ex.kind)
         self.w_foot = pn.widgets.Checkbox(css_classes=["cap-foot"], name="enable foot", value=foot)
         self.w_rm = pn.widgets.Checkbox(css_classes=["cap-rm"], name="enable reaction mass", value=rm)
-        self.w_model_label = pn.pane.HTML(self._model_html(), margin=(0, 10))
+        self.w_model_label = _Text(self._model_html(), width=290)
         self.w_foot.param.watch(self._on_model, "value")
         self.w_rm.param.watch(self._on_model, "value")
 
@@ -203,7 +240,7 @@ class ExplorerApp:
             css_classes=["cap-speed"], name="speed (× real time)", start=0.05, end=2.0, step=0.05, value=1.0, width=280
         )
         self.w_speed.param.watch(lambda e: setattr(self.ex.options, "speed", float(e.new)), "value")
-        self.w_clock = pn.pane.HTML("", margin=(0, 10), name="clock")
+        self.w_clock = _Text("", width=290, height=22)
 
         self.w_mode = pn.widgets.RadioButtonGroup(
             css_classes=["cap-mode"],
@@ -314,18 +351,20 @@ class ExplorerApp:
         self.w_share = pn.widgets.TextInput(css_classes=["cap-share"], name="share this view (URL query)", value="", width=600, disabled=False)
 
         self.w_error = pn.pane.Alert(self.error_text, alert_type="danger", visible=bool(self.error_text), width=620, name="error")
-        self.w_hint = pn.pane.Alert(HELP, alert_type="info", visible=True, width=620, height=52, name="hint", margin=(0, 10))
-        self.w_info = pn.pane.HTML("", width=620, css_classes=["cap-info"], stylesheets=[STYLE], name="info")
+        # plain HTML panes with inline styles: changing an Alert's text or a pane with its own stylesheets makes
+        # Panel resend the stylesheets, which costs the browser ~50 ms per update
+        self.w_hint = _Text(_hint_html(HELP, "info"), width=620, height=44)
+        self.w_info = _Text("", width=620, height=200, css=STYLE)
 
         sidebar = pn.Column(
             pn.pane.Markdown("### Model"),
             self.w_foot,
             self.w_rm,
-            self.w_model_label,
+            self.w_model_label.panel,
             pn.pane.Markdown("### Simulation"),
             pn.Row(self.w_start, self.w_reset),
             self.w_speed,
-            self.w_clock,
+            self.w_clock.panel,
             pn.pane.Markdown("Click in the plot sets:"),
             self.w_mode,
             pn.pane.Markdown("Shift-, Ctrl- or Alt-click inside the foot sets the CoP.", styles={"font-size": "12px"}),
@@ -357,7 +396,12 @@ class ExplorerApp:
             width=320,
         )
         main = pn.Column(
-            pn.pane.Markdown("## Capture-region explorer (Koolen et al. 2012)"), self.w_error, self.w_hint, self.plot, self.w_info, self.w_share
+            pn.pane.Markdown("## Capture-region explorer (Koolen et al. 2012)"),
+            self.w_error,
+            self.w_hint.panel,
+            self.plot,
+            self.w_info.panel,
+            self.w_share,
         )
         self.layout = pn.Row(sidebar, main, params_col, name="capturability explorer")
 
@@ -434,7 +478,11 @@ class ExplorerApp:
         if self.ex.sim.fell:
             self.ex.message = "The CoM fell far from the stance foot: simulation paused (Reset or Start restarts)."
             self.w_start.value = False
-        self.redraw(update_url=False)
+        now = time.perf_counter()
+        panes = now - self._last_panes >= PANE_PERIOD_S or not self.running
+        if panes:
+            self._last_panes = now
+        self.redraw(update_url=False, panes=panes)
 
     def _on_tap(self, event: Any) -> None:
         mods = event.modifiers or {}
@@ -444,7 +492,9 @@ class ExplorerApp:
             self.ex.set_cop(p)
         elif mode == "stone":
             h = max(float(self.w_stone_size.value or 0.1), 1e-3) / 2
-            self.ex.add_foothold([(p[0] - h, p[1] - h), (p[0] + h, p[1] - h), (p[0] + h, p[1] + h), (p[0] - h, p[1] + h)])
+            square = [(p[0] - h, p[1] - h), (p[0] + h, p[1] - h), (p[0] + h, p[1] + h), (p[0] - h, p[1] + h)]
+            if not any(np.allclose(np.mean(st, axis=0), p) for st in self.ex.footholds):  # a double click adds one stone
+                self.ex.add_foothold(square)
             self.ex.message = f"Stepping stone added at ({p[0]:.3f}, {p[1]:.3f})."
         else:
             self.ex.request_step(p)
@@ -453,6 +503,7 @@ class ExplorerApp:
     def _on_drag(self, _attr: str, _old: Any, new: Any) -> None:
         if self._syncing:
             return
+        self._sent.pop("handles", None)  # the browser moved them: resend whatever the state says
         xs, ys = list(new.get("x", [])), list(new.get("y", []))
         if len(xs) != 2 or len(ys) != 2:
             return
@@ -574,8 +625,11 @@ class ExplorerApp:
         return io.BytesIO(self.ex.to_json().encode("utf-8"))
 
     # ------------------------------------------------------------------ drawing
-    def redraw(self, update_url: bool = True) -> None:
-        """Push the current simulation state to the plot and the panels."""
+    def redraw(self, update_url: bool = True, panes: bool = True) -> None:
+        """Push the current simulation state to the plot (and the panels when ``panes``).
+
+        Only the sources whose data changed are sent, in one combined message.
+        """
         ex = self.ex
         R = ex.regions()
         data: dict[str, dict[str, Any]] = {}
@@ -611,20 +665,29 @@ class ExplorerApp:
         try:
             # one combined message for the plot's sources; Panel's panes are updated outside the
             # hold (inside it Panel may drop a pane update)
-            if doc is not None and doc.session_context is not None:
-                with pn.io.hold(doc):
-                    for name, d in data.items():
-                        self.src[name].data = d
-            else:
-                for name, d in data.items():
+            changed = {k: d for k, d in data.items() if self._sent.get(k) != d}
+            self._sent.update(changed)
+            title = f"N-step capture regions   t = {ex.sim.t:.2f} s, stance {ex.sim.stance}"
+            held = doc is not None and doc.session_context is not None
+            with pn.io.hold(doc) if held else contextlib.nullcontext():
+                for name, d in changed.items():
                     self.src[name].data = d
-            self._apply_panes(R)
+                cast(Any, self.plot.title).text = title
+                if panes:
+                    self._apply_texts(R)
+            if panes:
+                self._apply_widgets()
         finally:
             self._syncing = False
         if update_url:
             self._update_url()
 
-    def _apply_panes(self, R: Any) -> None:
+    def _apply_widgets(self) -> None:
+        ex = self.ex
+        self.w_lunge.disabled = not (ex.model.has_reaction_mass and ex.sim.lunge.status == "available")
+        self.w_lunge_angle.disabled = self.w_opt_lunge.value
+
+    def _apply_texts(self, R: Any) -> None:
         ex = self.ex
         s = ex.sim
         status = "falling" if s.fell else ("running" if self.running else "paused")
@@ -632,15 +695,11 @@ class ExplorerApp:
             f'<span id="clock" data-time="{s.t:.6f}" data-stance="{s.stance}" data-frames="{self.frames}">'
             f"t = <b>{s.t:.2f} s</b> &nbsp; stance <b>{s.stance}</b> &nbsp; ({status})</span>"
         )
-        self.w_lunge.disabled = not (ex.model.has_reaction_mass and s.lunge.status == "available")
-        self.w_lunge_angle.disabled = self.w_opt_lunge.value
         self.w_info.object = self._info_html(R)
         if ex.message:
-            self.w_hint.object = ex.message
-            self.w_hint.alert_type = "warning" if "refused" in ex.message else "info"
+            self.w_hint.object = _hint_html(ex.message, "warning" if "refused" in ex.message else "info")
         else:
-            self.w_hint.object = HELP
-            self.w_hint.alert_type = "info"
+            self.w_hint.object = _hint_html(HELP, "info")
 
     def _info_html(self, R: Any) -> str:
         ex = self.ex
