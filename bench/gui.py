@@ -17,7 +17,6 @@ Run: ``.venv/bin/python bench/gui.py [--interactions 40] [--seconds 4]``
 from __future__ import annotations
 
 import argparse
-import statistics
 import sys
 import time
 from pathlib import Path
