@@ -27,7 +27,7 @@ system-deps:
 	fi
 
 run: setup
-	$(BIN)/capturability limits --preset anthropomorphic
+	$(BIN)/capturability gui --no-browser
 
 lint: setup
 	$(BIN)/ruff check src tests bench
