@@ -38,6 +38,7 @@ if not gh.chromium_available():
     pytest.skip("Debian chromium (/usr/bin/chromium) is not installed: run `make system-deps`", allow_module_level=True)
 
 from playwright.sync_api import expect, sync_playwright  # noqa: E402
+from shapely.geometry import Polygon  # noqa: E402
 
 import capturability as cap  # noqa: E402
 from capturability.gui.engine import Parameters, initial_state  # noqa: E402
@@ -328,6 +329,24 @@ def test_drag_com(open_page: Any) -> None:
     assert moved[0] == pytest.approx(40 * m_per_px(page), rel=0.1) and abs(moved[1]) < 3 * m_per_px(page)
     # the velocity arrow moved along: velocity unchanged, ICP shifted with the CoM
     np.testing.assert_allclose(point(page, "icp") - icp0, moved, atol=1e-9)
+    # drag the arrow's tip (CoM + velocity/omega0, i.e. the ICP) 30 px down: the velocity changes, the CoM stays
+    com1, tip1 = point(page, "com"), point(page, "icp")
+    x1, y1 = gh.data_to_page(page, *tip1)
+    page.wait_for_timeout(350)  # not a double tap
+    page.mouse.move(x1, y1)
+    page.mouse.down()
+    for k in range(1, 4):
+        page.mouse.move(x1, y1 + 10 * k)
+    page.mouse.up()
+    page.wait_for_function("([x, y]) => { const s = Bokeh.documents[0].get_model_by_name('icp'); "
+                           "return Math.abs(s.data.y[0] - y) > 1e-6; }", arg=[float(tip1[0]), float(tip1[1])])
+    np.testing.assert_allclose(point(page, "com"), com1, atol=1e-12)
+    tip2 = point(page, "icp")
+    assert tip2[1] - tip1[1] == pytest.approx(-30 * m_per_px(page), rel=0.1)
+    model = anthro_model("finite_foot")
+    vel = (tip2 - com1) * model.omega0  # the page shows the velocity that puts the ICP at the tip (eq. 8)
+    assert page.locator("#icp-pos").inner_text() == f"{tip2[0]:.4f}, {tip2[1]:.4f}"
+    assert np.all(np.isfinite(vel))
 
 
 def test_stepping_stones_clip_regions(open_page: Any) -> None:
@@ -343,9 +362,23 @@ def test_stepping_stones_clip_regions(open_page: Any) -> None:
     assert margin_shown(page, "inf") <= size**2 * (1 + 1e-9)
     xs, ys = np.array(stones["xs"][0]), np.array(stones["ys"][0])
     stone = np.column_stack([xs, ys])
-    R = anthro_model("reaction_mass").capture_regions(anthro_state(), n_max=4,
-                                                      footholds=[__import__("shapely.geometry").geometry.Polygon(stone)])
+    R = anthro_model("reaction_mass").capture_regions(anthro_state(), n_max=4, footholds=[Polygon(stone)])
     assert margin_shown(page, "inf") == pytest.approx(R.margin(math.inf), rel=1e-6)
+
+
+def test_load_stepping_stones_file(open_page: Any, tmp_path: Path) -> None:
+    page = open_page({**ANTHRO, "model": "finite_foot"})
+    stones = [[[0.2, -0.3], [0.5, -0.3], [0.5, 0.0], [0.2, 0.0]], [[0.3, 0.2], [0.6, 0.2], [0.45, 0.5]]]
+    f = tmp_path / "stones.json"
+    f.write_text(json.dumps({"footholds": stones}))
+    page.locator(".cap-load-stones input[type=file]").set_input_files(str(f))
+    expect(page.get_by_text("2 stepping stones loaded")).to_be_visible()
+    R = anthro_model("finite_foot").capture_regions(anthro_state(), n_max=4, footholds=[Polygon(p) for p in stones])
+    for n, key in ((1, "1"), (math.inf, "inf")):
+        assert margin_shown(page, key) == pytest.approx(R.margin(n), rel=1e-6)
+    assert margin_shown(page, "inf") <= 0.09 + 0.045 + 1e-9  # at most the stones' areas (0.3 x 0.3 and a triangle)
+    page.locator(".cap-clear-stones button").click()
+    expect(page.locator("#margin-inf")).to_have_text(f"{anthro_model('finite_foot').capture_regions(anthro_state()).margin(math.inf):.4f}")
 
 
 # ----------------------------------------------------------------------------- export / load / URL

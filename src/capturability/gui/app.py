@@ -105,9 +105,10 @@ class ExplorerApp:
         self.error_text = ""
         try:
             self.ex = Explorer.from_query(query or {})
-        except (CapturabilityError, ValueError, TypeError) as exc:
+        except Exception as exc:  # whatever the URL holds, the page opens and says what was wrong
             self.ex = Explorer()
-            self.error_text = f"Could not use the URL: {exc}. Showing the default view instead."
+            msg = str(exc) if isinstance(exc, (CapturabilityError, ValueError, TypeError)) else f"{type(exc).__name__}: {exc}"
+            self.error_text = f"Could not use the URL: {msg}. Showing the default view instead."
         self.running = False
         self._last_tick = 0.0
         self._cb: Any = None

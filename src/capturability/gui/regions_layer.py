@@ -98,6 +98,9 @@ def compute_regions(model: GaitModel, state: State, footholds: list[np.ndarray] 
     except ImportError as exc:  # capturability.regions not installed in this checkout
         view.error = f"capture regions unavailable: {exc}"
         return view
+    except Exception as exc:  # a page must survive any state it is handed; show why instead
+        view.error = f"capture regions could not be computed for this state ({type(exc).__name__}: {exc})"
+        return view
     for n in N_VALUES:
         polys: list[list[tuple[list[float], list[float]]]] = []
         lines: list[tuple[list[float], list[float]]] = []
