@@ -249,6 +249,11 @@ def test_modifier_click_sets_cop(open_page: Any) -> None:
     assert before == pytest.approx(expected, rel=1e-6)  # Theorem 2: the current CoP does not change the regions
     click_data(page, 0.6, 0.6, modifiers=["Shift"])
     expect(page.get_by_text("CoP refused")).to_be_visible()
+    # right click does the same
+    px, py = gh.data_to_page(page, -0.02, 0.01)
+    page.mouse.click(px, py, button="right")
+    expect(page.get_by_text("CoP set to (-0.02")).to_be_visible()
+    np.testing.assert_allclose(point(page, "cop"), (-0.02, 0.01), atol=1.5 * m_per_px(page))
 
 
 def test_lunge_once(open_page: Any) -> None:

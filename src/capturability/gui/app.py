@@ -24,7 +24,7 @@ from urllib.parse import urlencode
 import numpy as np
 import panel as pn
 from bokeh.events import DoubleTap, Tap
-from bokeh.models import ColumnDataSource, HoverTool, InlineStyleSheet, PointDrawTool, Range1d
+from bokeh.models import ColumnDataSource, CustomJS, HoverTool, InlineStyleSheet, PointDrawTool, Range1d
 from bokeh.models.annotations import Arrow as _Arrow
 from bokeh.models.annotations import Legend as _Legend
 from bokeh.models.annotations import LegendItem as _LegendItem
@@ -47,7 +47,27 @@ LegendItem: Any = _LegendItem
 FRAME_PERIOD_MS = 30  # animation period (33 frames per second)
 PANE_PERIOD_S = 0.25  # while animating, the text panels are refreshed 4 times a second (the plot every frame)
 PLOT_SIZE = 620
-HELP = "Click in the plot: the next step (inside the dashed step circle). Shift-click in the foot: the CoP."
+HELP = "Click in the plot: the next step (inside the dashed step circle). Right- or Shift-click in the foot: the CoP."
+#: Browser side of the right click: data coordinates of a ``contextmenu`` event on the plot go to a source.
+RIGHT_CLICK_JS = """
+const attach = () => {
+  const view = Bokeh.index.find_one(plot);
+  if (view == null) { setTimeout(attach, 100); return; }
+  const el = view.canvas_view.el;
+  if (el.__cap_right_click) return;
+  el.__cap_right_click = true;
+  el.addEventListener("contextmenu", (ev) => {
+    const r = el.getBoundingClientRect();
+    const sx = ev.clientX - r.left, sy = ev.clientY - r.top;
+    const b = view.frame.bbox;
+    if (sx < b.left || sx > b.right || sy < b.top || sy > b.bottom) return;
+    ev.preventDefault();
+    const n = (src.data.n.length ? src.data.n[0] : 0) + 1;
+    src.data = {x: [view.frame.x_scale.invert(sx)], y: [view.frame.y_scale.invert(sy)], n: [n]};
+  });
+};
+attach();
+"""
 KEY = {1: "1", 2: "2", 3: "3", 4: "4", math.inf: "inf"}
 STYLE = """
 table {border-collapse: collapse; font-size: 13px;}
@@ -221,6 +241,11 @@ class ExplorerApp:
         p.on_event(Tap, self._on_tap)
         # BokehJS turns a second tap within 300 ms (anywhere) into a double tap: treat it as a tap too
         p.on_event(DoubleTap, self._on_tap)
+        # right click: the browser reports it to a small source that the server watches (Bokeh has no Python event for it)
+        self.right_click = ColumnDataSource(data={"x": [], "y": [], "n": []}, name="right_click")
+        p.scatter("x", "y", source=self.right_click, size=0, alpha=0.0)  # puts the source in the document (synced)
+        self.right_click_js = CustomJS(args={"plot": p, "src": self.right_click}, code=RIGHT_CLICK_JS)
+        self.right_click.on_change("data", self._on_right_click)
         self.plot = p
 
     # ------------------------------------------------------------------ widgets
@@ -368,7 +393,7 @@ class ExplorerApp:
             self.w_clock.panel,
             pn.pane.Markdown("Click in the plot sets:"),
             self.w_mode,
-            pn.pane.Markdown("Shift-, Ctrl- or Alt-click inside the foot sets the CoP.", styles={"font-size": "12px"}),
+            pn.pane.Markdown("Right-click (or Shift-, Ctrl-, Alt-click) inside the foot sets the CoP.", styles={"font-size": "12px"}),
             pn.pane.Markdown("### Lunge"),
             pn.Row(self.w_lunge, self.w_opt_lunge),
             self.w_lunge_angle,
@@ -500,6 +525,12 @@ class ExplorerApp:
         else:
             self.ex.request_step(p)
         self.redraw()
+
+    def _on_right_click(self, _attr: str, _old: Any, new: Any) -> None:
+        xs, ys = list(new.get("x", [])), list(new.get("y", []))
+        if len(xs) == 1 and len(ys) == 1 and math.isfinite(xs[0]) and math.isfinite(ys[0]):
+            self.ex.set_cop((float(xs[0]), float(ys[0])))
+            self.redraw()
 
     def _on_drag(self, _attr: str, _old: Any, new: Any) -> None:
         if self._syncing:
@@ -746,4 +777,5 @@ def create_app() -> Any:
     app = ExplorerApp(dict(args))
     if pn.state.curdoc is not None:
         pn.state.curdoc.title = "capturability explorer"
+        pn.state.curdoc.js_on_event("document_ready", app.right_click_js)
     return app.servable()
