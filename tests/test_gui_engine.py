@@ -252,3 +252,22 @@ def test_figure_state_is_the_initial_state() -> None:
     s = presets.figure_state()
     np.testing.assert_allclose(ex.sim.com, s.com)
     np.testing.assert_allclose(ex.icp(), cap.instantaneous_capture_point(s.com, s.com_velocity, 1.0))
+
+
+def test_optimal_foot_orientation_points_the_toe_at_the_icp() -> None:
+    """Footnote 6: with the option on, the new foot's toe points at the (effective) ICP at the step."""
+    for optimal in (True, False):
+        ex = explorer("finite_foot")
+        ex.options.optimal_yaw = optimal
+        yaw0 = ex.sim.yaw
+        ex.request_step((0.2, -0.1))
+        ex.advance(ex.model.dt_step + 1e-6)
+        assert ex.sim.stance == 2
+        foot = ex.model.foot_or_none
+        assert foot is not None
+        d = ex.icp() - ex.sim.ankle  # 1e-6 s after the step: the direction has not moved measurably
+        toe = ex.sim.yaw + foot.toe_angle
+        if optimal:
+            assert math.remainder(toe - math.atan2(d[1], d[0]), 2 * math.pi) == pytest.approx(0.0, abs=1e-5)
+        else:
+            assert ex.sim.yaw == yaw0
