@@ -120,7 +120,8 @@ def test_point_foot_one_step_region_is_a_segment_on_the_icp_ray() -> None:
     coords = np.array(seg.coords)
     assert np.allclose(coords[0], start, atol=1e-12)
     assert abs(np.linalg.norm(coords[1]) - m.l_max) < 1e-12
-    assert abs(np.cross(coords[1] - coords[0], icp)) < 1e-12
+    d = coords[1] - coords[0]
+    assert abs(d[0] * icp[1] - d[1] * icp[0]) < 1e-12
     assert abs(regions.margin(1)) <= 1e-15
 
 
@@ -305,7 +306,7 @@ def test_bad_footholds() -> None:
         ANTHRO.capture_regions(s, footholds=[Point(0, 0)])
     with pytest.raises(InvalidTypeError, match="footholds"):
         ANTHRO.capture_regions(s, footholds="stones")
-    with pytest.raises(NonFiniteError, match="footholds"):
+    with pytest.raises(NonFiniteError, match="footholds"), np.errstate(invalid="ignore"):
         ANTHRO.capture_regions(s, footholds=[Polygon([(0, 0), (1, 0), (1, math.nan)])])
     with pytest.raises(InvalidParameterError, match="footholds"):
         ANTHRO.capture_regions(s, footholds=[Polygon([(0, 0), (1, 1), (1, 0), (0, 1)])])  # bow-tie
