@@ -5,8 +5,8 @@ Measures, in the page:
 * the time from an interaction (a push button click, a model switch) to the redrawn
   capture regions: from ``performance.now()`` just before the mouse click is dispatched to
   the first animation frame after the regions' data source changed (p50 / p95 / max);
-* the animation frame rate while the simulation runs: frames that reached the page
-  (changes of the CoM source followed by an animation frame) per second of wall time.
+* the animation frame rate while the simulation runs: distinct animation frames of the page
+  that showed a new state (a change of the CoM source), per second.
 
 Targets (issue 5): p95 <= 100 ms and >= 30 frames per second. Prints the numbers and the
 ratios to the targets. Everything runs on loopback; the server is ``capturability gui``.
@@ -95,18 +95,21 @@ def main(argv: list[str] | None = None) -> int:
         gh.wait_ready(page)
         page.locator(".cap-auto input").set_checked(True)
         page.evaluate("() => { window.__frames = []; const s = Bokeh.documents[0].get_model_by_name('com');"
-                      "s.connect(s.properties.data.change, () => requestAnimationFrame(() => window.__frames.push(performance.now()))); }")
+                      "s.connect(s.properties.data.change, () => requestAnimationFrame((t) => window.__frames.push(t))); }")
         page.locator(".cap-start button").click()
         t_start = time.perf_counter()
         page.wait_for_timeout(int(args.seconds * 1000))
         frames = page.evaluate("() => window.__frames")
         page.locator(".cap-start button").click()
         wall = time.perf_counter() - t_start
-        frames = [f for f in frames if f - frames[0] <= args.seconds * 1000] if frames else []
+        updates = [f for f in frames if f - frames[0] <= args.seconds * 1000] if frames else []
+        # updates that land in the same animation frame are displayed once: count distinct frames
+        frames = sorted(set(updates))
         span = (frames[-1] - frames[0]) / 1000 if len(frames) > 1 else float("nan")
         fps = (len(frames) - 1) / span if len(frames) > 1 else 0.0
         gaps = [b - a for a, b in zip(frames[:-1], frames[1:], strict=True)]
-        print(f"animation: {len(frames)} frames in {span:.2f} s (wall {wall:.2f} s): {fps:.1f} frames/s"
+        print(f"animation: {len(updates)} state updates, {len(frames)} distinct displayed frames in {span:.2f} s "
+              f"(wall {wall:.2f} s): {fps:.1f} frames/s"
               + (f", frame interval p50 {percentile(gaps, 0.5):.1f} ms p95 {percentile(gaps, 0.95):.1f} ms" if gaps else ""))
         print(f"  fps / target (30) = {fps / 30:.2f}  ({'met' if fps >= 30 else 'NOT met'})")
         browser.close()

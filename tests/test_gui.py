@@ -165,10 +165,11 @@ def test_screenshot_matches_baseline(open_page: Any) -> None:
     assert abs(img.size[0] - ref.size[0]) <= 2 and abs(img.size[1] - ref.size[1]) <= 2, (img.size, ref.size)
     img = img.resize(ref.size)
     diff = np.asarray(ImageChops.difference(img, ref).convert("L"), dtype=float)
-    # tolerance: anti-aliasing and font hinting move a few pixels; a wrong region or marker moves thousands
+    # tolerance: anti-aliasing and font hinting move a few pixels (same machine: 0 %); a wrong view moves many more
+    # (measured: the finite-foot model instead of the reaction-mass one differs in 1.8 % of the pixels, mean 2.9)
     frac = float(np.mean(diff > 48))
-    assert frac < 0.01, f"{100 * frac:.2f} % of the pixels differ from the baseline by more than 48/255"
-    assert float(diff.mean()) < 3.0
+    assert frac < 0.004, f"{100 * frac:.2f} % of the pixels differ from the baseline by more than 48/255"
+    assert float(diff.mean()) < 1.0
 
 
 # ----------------------------------------------------------------------------- model selection

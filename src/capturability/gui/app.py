@@ -26,8 +26,6 @@ import panel as pn
 from bokeh.events import DoubleTap, Tap
 from bokeh.models import ColumnDataSource, CustomJS, HoverTool, InlineStyleSheet, PointDrawTool, Range1d
 from bokeh.models.annotations import Arrow as _Arrow
-from bokeh.models.annotations import Legend as _Legend
-from bokeh.models.annotations import LegendItem as _LegendItem
 from bokeh.models.annotations.arrows import NormalHead
 from bokeh.models.widgets.markups import Div
 from bokeh.plotting import figure
@@ -41,13 +39,38 @@ __all__ = ["ExplorerApp", "create_app"]
 
 # Bokeh's type stubs are stricter than its runtime (renderer lists, padding); these are untyped aliases
 Arrow: Any = _Arrow
-Legend: Any = _Legend
-LegendItem: Any = _LegendItem
 
-FRAME_PERIOD_MS = 30  # animation period (33 frames per second)
+FRAME_PERIOD_MS = 25  # animation period (40 frames per second requested)
 PANE_PERIOD_S = 0.25  # while animating, the text panels are refreshed 4 times a second (the plot every frame)
 PLOT_SIZE = 620
-HELP = "Click in the plot: the next step (inside the dashed step circle). Right- or Shift-click in the foot: the CoP."
+HELP = "Click: the next step (inside the dashed step circle). Right- or Shift-click in the foot: the CoP."
+def _legend_html() -> str:
+    """The plot's legend as static HTML beside the canvas.
+
+    (A Bokeh legend on the canvas is re-laid out at every data change; with the live
+    animation that cost the browser ~8 ms per frame.)
+    """
+
+    def box(fill: str, line: str = "#08306b", style: str = "solid") -> str:
+        return (f'<span style="display:inline-block;width:16px;height:11px;background:{fill};border:1px {style} {line};'
+                f'vertical-align:middle;margin-right:6px"></span>')
+
+    def line(color: str, style: str = "solid", width: int = 2) -> str:
+        return (f'<span style="display:inline-block;width:18px;height:0;border-top:{width}px {style} {color};'
+                f'vertical-align:middle;margin-right:4px"></span>')
+
+    def sym(ch: str, color: str) -> str:
+        return f'<span style="display:inline-block;width:18px;color:{color};font-weight:bold;text-align:center;margin-right:4px">{ch}</span>'
+
+    rows = [box(REGION_COLORS[n]) + f"{n_label(n)}-step capture region" for n in N_VALUES]
+    rows += [box("#d9c8a9", "#8c6d46") + "stepping stone", box("#bdbdbd", "#636363") + "earlier footprint",
+             box("rgba(255,255,255,0.4)", "black") + "stance foot", line("#444444", "dashed", 1) + "step circle (l_max)",
+             line("#7a0177") + "CoM trajectory", line("#e6550d", "dotted") + "ICP line",
+             sym("●", "black") + "CoM (drag it)", sym("→", "black") + "velocity/ω₀ (drag the tip)",
+             sym("✕", "#e6550d") + "ICP", sym("■", "#31a354") + "CoP", sym("▲", "#de2d26") + "CMP", sym("⊕", "#d95f0e") + "next step"]
+    return '<div id="legend" style="font-size:12px;line-height:19px">' + "<br>".join(rows) + "</div>"
+
+
 #: Browser side of the right click: data coordinates of a ``contextmenu`` event on the plot go to a source.
 RIGHT_CLICK_JS = """
 const attach = () => {
@@ -74,6 +97,12 @@ table {border-collapse: collapse; font-size: 13px;}
 td, th {padding: 2px 8px; border-bottom: 1px solid #ddd; text-align: right;}
 th {background: #f3f3f3;}
 """
+
+
+class _Checkbox(pn.widgets.Checkbox):
+    """A checkbox whose changes reach the server at once (Panel debounces widget changes by 50 ms)."""
+
+    _debounce = 0
 
 
 class _Text:
@@ -168,31 +197,21 @@ class ExplorerApp:
             self.src[name] = s
             return s
 
-        items: list[LegendItem] = []
-        region_items: list[LegendItem] = []
-        self.stones_r = p.patches("xs", "ys", source=src("footholds", xs=[], ys=[]), fill_color="#d9c8a9", line_color="#8c6d46", fill_alpha=0.9)
-        items.append(LegendItem(label="stepping stones", renderers=[self.stones_r]))
+        p.patches("xs", "ys", source=src("footholds", xs=[], ys=[]), fill_color="#d9c8a9", line_color="#8c6d46", fill_alpha=0.9)
         for n in reversed(N_VALUES):
             col = REGION_COLORS[n]
-            r = p.multi_polygons(
+            p.multi_polygons(
                 "xs", "ys", source=src(f"region_{KEY[n]}", xs=[], ys=[]), fill_color=col, fill_alpha=0.85, line_color="#08306b", line_width=0.6
             )
-            rl = p.multi_line("xs", "ys", source=src(f"region_line_{KEY[n]}", xs=[], ys=[]), line_color=col, line_width=5)
-            region_items.insert(0, LegendItem(label=f"{n_label(n)}-step region", renderers=[r, rl]))
-        items = region_items + items
-        fp = p.patches("xs", "ys", source=src("footprints", xs=[], ys=[]), fill_color="#bdbdbd", line_color="#636363", fill_alpha=0.6)
-        fpp = p.scatter("x", "y", source=src("footprint_points", x=[], y=[]), size=6, color="#636363")
-        items.append(LegendItem(label="earlier footprints", renderers=[fp, fpp]))
-        foot = p.patch("x", "y", source=src("foot", x=[], y=[]), fill_color="#ffffff", fill_alpha=0.35, line_color="black", line_width=2)
-        items.append(LegendItem(label="stance foot", renderers=[foot]))
-        circ = p.circle(
+            p.multi_line("xs", "ys", source=src(f"region_line_{KEY[n]}", xs=[], ys=[]), line_color=col, line_width=5)
+        p.patches("xs", "ys", source=src("footprints", xs=[], ys=[]), fill_color="#bdbdbd", line_color="#636363", fill_alpha=0.6)
+        p.scatter("x", "y", source=src("footprint_points", x=[], y=[]), size=6, color="#636363")
+        p.patch("x", "y", source=src("foot", x=[], y=[]), fill_color="#ffffff", fill_alpha=0.35, line_color="black", line_width=2)
+        p.circle(
             "x", "y", radius="r", source=src("step_circle", x=[], y=[], r=[]), fill_alpha=0, line_dash="dashed", line_color="#444444", line_width=1.2
         )
-        items.append(LegendItem(label="step circle (l_max)", renderers=[circ]))
-        trail = p.line("x", "y", source=src("trail", x=[], y=[]), line_color="#7a0177", line_width=1.5)
-        items.append(LegendItem(label="CoM trajectory", renderers=[trail]))
-        il = p.line("x", "y", source=src("icp_line", x=[], y=[]), line_color="#e6550d", line_dash="dotted", line_width=1.5)
-        items.append(LegendItem(label="ICP line", renderers=[il]))
+        p.line("x", "y", source=src("trail", x=[], y=[]), line_color="#7a0177", line_width=1.5)
+        p.line("x", "y", source=src("icp_line", x=[], y=[]), line_color="#e6550d", line_dash="dotted", line_width=1.5)
         self.arrow = Arrow(
             end=NormalHead(size=10, fill_color="black"),
             line_width=2,
@@ -203,20 +222,13 @@ class ExplorerApp:
             y_end="y1",
         )
         p.add_layout(self.arrow)
-        pend = p.scatter(
+        p.scatter(
             "x", "y", source=src("pending", x=[], y=[]), marker="circle_cross", size=16, fill_alpha=0, line_color="#d95f0e", line_width=2
         )
-        items.append(LegendItem(label="next step", renderers=[pend]))
         cop = p.scatter("x", "y", source=src("cop", x=[], y=[]), marker="square", size=10, color="#31a354")
         cmp = p.scatter("x", "y", source=src("cmp", x=[], y=[]), marker="triangle", size=11, color="#de2d26")
         icp = p.scatter("x", "y", source=src("icp", x=[], y=[]), marker="x", size=14, line_width=3, color="#e6550d")
         com = p.scatter("x", "y", source=src("com", x=[], y=[]), marker="circle", size=13, color="black")
-        items += [
-            LegendItem(label="CoP", renderers=[cop]),
-            LegendItem(label="CMP", renderers=[cmp]),
-            LegendItem(label="ICP", renderers=[icp]),
-            LegendItem(label="CoM, velocity/ω₀ (drag)", renderers=[com]),
-        ]
         # drag handles: the CoM and the tip of the velocity arrow (CoM + velocity/omega0 = the ICP)
         self.handles = src("handles", x=[], y=[])
         hr: Any = p.scatter("x", "y", source=self.handles, size=18, fill_alpha=0.0, line_color="#555555", line_dash="dotted")
@@ -227,17 +239,6 @@ class ExplorerApp:
             rr.name = nm
         p.toolbar.active_drag = self.drag_tool  # dragging the CoM / arrow tip is the default gesture; pan is in the toolbar
         self.handles.on_change("data", self._on_drag)
-        legend = Legend(
-            items=items,
-            location="top_left",
-            label_text_font_size="11px",
-            background_fill_alpha=0.8,
-            spacing=0,
-            padding=4,
-            glyph_height=14,
-            glyph_width=18,
-        )
-        p.add_layout(legend, "right")
         p.on_event(Tap, self._on_tap)
         # BokehJS turns a second tap within 300 ms (anywhere) into a double tap: treat it as a tap too
         p.on_event(DoubleTap, self._on_tap)
@@ -252,8 +253,8 @@ class ExplorerApp:
     def _build_widgets(self) -> None:
         ex = self.ex
         foot, rm = flags_of_kind(ex.kind)
-        self.w_foot = pn.widgets.Checkbox(css_classes=["cap-foot"], name="enable foot", value=foot)
-        self.w_rm = pn.widgets.Checkbox(css_classes=["cap-rm"], name="enable reaction mass", value=rm)
+        self.w_foot = _Checkbox(css_classes=["cap-foot"], name="enable foot", value=foot)
+        self.w_rm = _Checkbox(css_classes=["cap-rm"], name="enable reaction mass", value=rm)
         self.w_model_label = _Text(self._model_html(), width=290)
         self.w_foot.param.watch(self._on_model, "value")
         self.w_rm.param.watch(self._on_model, "value")
@@ -287,14 +288,14 @@ class ExplorerApp:
             css_classes=["cap-lunge-angle"], name="lunge angle (rad)", start=0.0, end=round(2 * math.pi, 4), step=0.01, value=0.0, width=280
         )
         self.w_lunge_angle.param.watch(lambda e: self._set_option("lunge_angle", float(e.new)), "value")
-        self.w_opt_lunge = pn.widgets.Checkbox(css_classes=["cap-opt-lunge"], name="optimal lunge angle", value=ex.options.optimal_lunge)
+        self.w_opt_lunge = _Checkbox(css_classes=["cap-opt-lunge"], name="optimal lunge angle", value=ex.options.optimal_lunge)
         self.w_opt_lunge.param.watch(lambda e: self._set_option("optimal_lunge", bool(e.new)), "value")
 
-        self.w_opt_cop = pn.widgets.Checkbox(css_classes=["cap-opt-cop"], name="optimal CoP placement", value=ex.options.optimal_cop)
+        self.w_opt_cop = _Checkbox(css_classes=["cap-opt-cop"], name="optimal CoP placement", value=ex.options.optimal_cop)
         self.w_opt_cop.param.watch(lambda e: self._set_option("optimal_cop", bool(e.new)), "value")
-        self.w_opt_yaw = pn.widgets.Checkbox(css_classes=["cap-opt-yaw"], name="optimal foot orientation", value=ex.options.optimal_yaw)
+        self.w_opt_yaw = _Checkbox(css_classes=["cap-opt-yaw"], name="optimal foot orientation", value=ex.options.optimal_yaw)
         self.w_opt_yaw.param.watch(lambda e: self._set_option("optimal_yaw", bool(e.new)), "value")
-        self.w_auto = pn.widgets.Checkbox(css_classes=["cap-auto"], name="automatic capture", value=ex.options.auto_capture)
+        self.w_auto = _Checkbox(css_classes=["cap-auto"], name="automatic capture", value=ex.options.auto_capture)
         self.w_auto.param.watch(lambda e: self._set_option("auto_capture", bool(e.new)), "value")
 
         self.w_push_dir = pn.widgets.FloatSlider(
@@ -330,14 +331,14 @@ class ExplorerApp:
             self.w_params[k] = pn.widgets.FloatInput(
                 name=lab, css_classes=[f"cap-param-{k}"], value=round(float(getattr(ex.params, k)), 6), step=0.01, width=135
             )
-        self.w_long = pn.widgets.Checkbox(
+        self.w_long = _Checkbox(
             css_classes=["cap-long"], name="allow_long_lunge (lunge may outlast Δt_s)", value=ex.params.allow_long_lunge
         )
         self.w_apply = pn.widgets.Button(css_classes=["cap-apply"], name="Apply parameters", button_type="primary", width=160)
         self.w_apply.on_click(lambda e: self._on_apply())
 
         # footholds, export, load
-        self.w_use_stones = pn.widgets.Checkbox(
+        self.w_use_stones = _Checkbox(
             css_classes=["cap-use-stones"], name="clip regions to stepping stones", value=ex.options.use_footholds
         )
         self.w_use_stones.param.watch(lambda e: self._set_option("use_footholds", bool(e.new)), "value")
@@ -381,6 +382,7 @@ class ExplorerApp:
         # Panel resend the stylesheets, which costs the browser ~50 ms per update
         self.w_hint = _Text(_hint_html(HELP, "info"), width=620, height=44)
         self.w_info = _Text("", width=620, height=200, css=STYLE)
+        self.w_legend = _Text(_legend_html(), width=200)
 
         sidebar = pn.Column(
             pn.pane.Markdown("### Model"),
@@ -425,7 +427,7 @@ class ExplorerApp:
             pn.pane.Markdown("## Capture-region explorer (Koolen et al. 2012)"),
             self.w_error,
             self.w_hint.panel,
-            self.plot,
+            pn.Row(self.plot, self.w_legend.panel),
             self.w_info.panel,
             self.w_share,
         )
