@@ -271,3 +271,27 @@ def test_optimal_foot_orientation_points_the_toe_at_the_icp() -> None:
             assert math.remainder(toe - math.atan2(d[1], d[0]), 2 * math.pi) == pytest.approx(0.0, abs=1e-5)
         else:
             assert ex.sim.yaw == yaw0
+
+
+def test_gui_command_prints_url_and_serves_locally() -> None:
+    """``capturability gui --json`` prints the URL; the page and its scripts come from the server itself."""
+    import re
+    import subprocess
+    import sys
+    import urllib.request
+
+    proc = subprocess.Popen([sys.executable, "-m", "capturability.cli", "gui", "--no-browser", "--port", "0", "--json"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout is not None
+        url = json.loads(proc.stdout.readline())["url"]
+        assert url.startswith("http://127.0.0.1:") and url.endswith("/explorer")
+        page = urllib.request.urlopen(url, timeout=30).read().decode()
+        scripts = re.findall(r'<script[^>]+src="([^"]+)"', page)
+        assert scripts and all(not s.startswith(("http:", "https:", "//")) for s in scripts), scripts  # relative: same server
+    finally:
+        proc.terminate()
+        proc.wait(timeout=10)
+    bad = subprocess.run([sys.executable, "-m", "capturability.cli", "gui", "--port", "70000", "--no-browser"],
+                         capture_output=True, text=True, timeout=60)
+    assert bad.returncode == 2 and "--port" in bad.stderr

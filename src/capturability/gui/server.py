@@ -79,7 +79,7 @@ def serve(port: int = DEFAULT_PORT, host: str = DEFAULT_HOST, open_browser: bool
         port = free_port(host)
     origins = [f"{h}:{port}" for h in ("127.0.0.1", "localhost", host)]
     server = pn.serve({APP_PATH: create_app}, port=port, address=host, show=False, start=False,
-                      websocket_origin=origins, title="capturability explorer", num_procs=num_procs,
+                      websocket_origin=origins, title="capturability explorer", num_procs=num_procs, verbose=False,
                       check_unused_sessions=5000, unused_session_lifetime=30000)
     url = url_for(host, port)
     if not quiet:
