@@ -415,3 +415,17 @@ def test_mp4_needs_ffmpeg(tmp_path: Path) -> None:
     else:  # pragma: no cover - depends on the machine
         out = tr.animate(tmp_path / "a.mp4", fps=5, regions=False, progress=False)
         assert out.stat().st_size > 0
+
+
+def test_capture_time_restarts_after_a_push() -> None:
+    """A model standing still is captured at t = 0; a push that forces a step ends that stretch,
+    and the trajectory is captured again only after the step (issue 4: captured with its time)."""
+    import capturability as cap
+
+    model = cap.presets.anthropomorphic()
+    push_t = 0.1
+    traj = cap.simulate(model, cap.State(com=(0.0, 0.0), com_velocity=(0.0, 0.0)), cap.MinimumStepCapture(), duration=2.0,
+                        pushes=[cap.Push(push_t, impulse=(60.0, 0.0))])
+    assert len(traj.steps) == 1
+    assert traj.captured and not traj.fell
+    assert traj.capture_time >= traj.steps[0][0] >= max(push_t, model.dt_step) - 1e-9

@@ -33,16 +33,18 @@ but written in terms of the ICP so that an ICP resting on the CMP stays there ex
 Whatever a controller asks, the simulation stays within the model's constraints; every
 request that had to be changed is reported in :attr:`Trajectory.clipped`.
 
-**Captured and fell.** The trajectory is *captured* from the first time at which no lunge
-is in progress and the ICP lies in the stance foot (within ``capture_tol``): with the CoP
+**Captured and fell.** The trajectory is *captured* when it ends in a captured state, from
+the start of the last stretch of time in which no lunge is in progress and the ICP lies in
+the stance foot (within ``capture_tol``), so a push that disturbs a captured state restarts
+the clock: with the CoP
 placed on the ICP the CoM then comes to rest above it (Sec. 5.6.1, 6.5.1) — a state in the
 0-step viable-capture basin that needs no further lunge. It *fell* at the first time at
 which the state is no longer capturable in any number of steps,
 ``model.is_capturable(state, math.inf)`` is false: from there on the ICP escapes whatever
 any controller does (Definition 1; the exact general-state test of
 :mod:`capturability.models`). The fall test runs after every push, step and lunge phase
-change and at least every ``fall_check_dt`` seconds. Both are reported once, at the first
-time they happen (a captured model pushed later may still fall).
+change and at least every ``fall_check_dt`` seconds; a fall is reported at the first time it
+happens (it cannot be undone).
 
 Whenever no lunge is in progress and the ICP is within ``capture_tol`` of the CoP (a point
 foot's ankle), it is set exactly onto it, so that round-off of order 1e-16 m, amplified by
@@ -874,10 +876,14 @@ def simulate(model: GaitModel, state: State, controller: Controller, duration: f
         elif jumped:
             check_fall(force=True)
         sim.snap()
-        if captured_at is None and sim.is_captured():
-            captured_at = sim.t
+        # captured: since the start of the last stretch of captured states (a push ends a stretch)
+        if sim.is_captured():
+            if captured_at is None:
+                captured_at = sim.t
+        else:
+            captured_at = None
         record()
-        if sim.t >= t_end - eps or (stop_on_capture and captured_at is not None):
+        if sim.t >= t_end - eps or (stop_on_capture and captured_at is not None and ip >= len(push_list)):
             break
         # ---- next event time -----------------------------------------------------------------------
         while t0 + k_samp * dt_sample <= sim.t + eps:
