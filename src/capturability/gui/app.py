@@ -18,6 +18,7 @@ import io
 import json
 import math
 import time
+import weakref
 from typing import Any, cast
 from urllib.parse import urlencode
 
@@ -41,6 +42,7 @@ __all__ = ["ExplorerApp", "create_app"]
 Arrow: Any = _Arrow
 
 FRAME_PERIOD_MS = 25  # animation period (40 frames per second requested)
+MAX_FRAME_DT_S = 1.0  # a longer gap between frames (a stalled server) is not replayed in one jump
 PANE_PERIOD_S = 0.25  # while animating, the text panels are refreshed 4 times a second (the plot every frame)
 PLOT_SIZE = 620
 HELP = "Click: the next step (inside the dashed step circle). Right- or Shift-click in the foot: the CoP."
@@ -97,6 +99,32 @@ table {border-collapse: collapse; font-size: 13px;}
 td, th {padding: 2px 8px; border-bottom: 1px solid #ddd; text-align: right;}
 th {background: #f3f3f3;}
 """
+
+
+class _FrameBudget:
+    """Shares the server process's time among the sessions that animate at once.
+
+    All sessions run in one process; each frame costs a few milliseconds (computing,
+    serialising, sending). With many sessions animating, frames that would take more
+    than :attr:`share` of the process's time are skipped, so that interactions stay fast
+    and every animation keeps real time (a frame advances by the time elapsed).
+    """
+
+    share = 0.4  # of the process time, as measured by the frames themselves (serialisation comes on top)
+
+    def __init__(self) -> None:
+        self.running: weakref.WeakSet[Any] = weakref.WeakSet()
+        self.cost = 0.008  # s per frame, running average
+
+    def interval(self) -> float:
+        """Shortest time between two frames of one session (s)."""
+        return max(FRAME_PERIOD_MS / 1000.0, len(self.running) * self.cost / self.share)
+
+    def record(self, seconds: float) -> None:
+        self.cost = 0.9 * self.cost + 0.1 * seconds
+
+
+BUDGET = _FrameBudget()
 
 
 class _Checkbox(pn.widgets.Checkbox):
@@ -484,9 +512,11 @@ class ExplorerApp:
             if self.ex.sim.fell:
                 self.ex.reset()
             self._last_tick = time.perf_counter()
+            BUDGET.running.add(self)
             if self._cb is None:
                 self._cb = pn.state.add_periodic_callback(self._tick, period=FRAME_PERIOD_MS)
         else:
+            BUDGET.running.discard(self)
             if self._cb is not None:
                 self._cb.stop()
                 self._cb = None
@@ -494,7 +524,9 @@ class ExplorerApp:
 
     def _tick(self) -> None:
         now = time.perf_counter()
-        dt = min(now - self._last_tick, 0.1) * float(self.ex.options.speed)
+        if now - self._last_tick < BUDGET.interval() - 0.002:
+            return  # many sessions animate at once: fewer frames each, so that clicks are still served at once
+        dt = min(now - self._last_tick, MAX_FRAME_DT_S) * float(self.ex.options.speed)
         self._last_tick = now
         try:
             self.ex.advance(dt)
@@ -511,6 +543,7 @@ class ExplorerApp:
         if panes:
             self._last_panes = now
         self.redraw(update_url=False, panes=panes)
+        BUDGET.record(time.perf_counter() - now)
 
     def _on_tap(self, event: Any) -> None:
         mods = event.modifiers or {}
