@@ -90,7 +90,15 @@ def render_view(ex: Explorer, x_range: tuple[float, float], y_range: tuple[float
     ax.set_ylabel("y (m)")
     ax.set_title(f"{MODEL_LABELS[ex.kind]}: t = {ex.sim.t:.3f} s, stance {ex.sim.stance}")
     ax.grid(alpha=0.3)
-    ax.legend(loc="upper left", fontsize=7, framealpha=0.85)
+    handles, labels = ax.get_legend_handles_labels()
+
+    def rank(label: str) -> tuple[int, str]:  # 1-step ... 4-step, ∞-step, then the rest in drawing order (stable sort)
+        if "capture region" not in label:
+            return (2, "")
+        return (0, label) if label[0].isdigit() else (1, "")
+
+    order = sorted(range(len(labels)), key=lambda i: rank(labels[i]))
+    ax.legend([handles[i] for i in order], [labels[i] for i in order], loc="upper left", fontsize=7, framealpha=0.85)
     buf = io.BytesIO()
     fig.savefig(buf, format=fmt, dpi=dpi, bbox_inches="tight")
     return buf.getvalue()
