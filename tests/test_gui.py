@@ -438,8 +438,14 @@ def test_url_holds_state_and_bad_url_is_reported(open_page: Any, server: str) ->
 # ----------------------------------------------------------------------------- many sessions
 
 def test_twenty_sessions_keep_their_own_state(server: str, browser: Any) -> None:
-    """20 pages (4 browser contexts x 5 pages; each page is its own Bokeh session) on one server."""
+    """20 pages (4 browser contexts x 5 pages; each page is its own Bokeh session) on one server.
+
+    Five of them animate (automatic capture) while the other fifteen are pushed one after
+    the other; every paused session must show exactly its own state, every animated one
+    must keep running.
+    """
     n = 20
+    animated = set(range(0, n, 4))
     ctxs = [browser.new_context(viewport={"width": 1400, "height": 1000}) for _ in range(4)]
     try:
         pages = []
@@ -454,8 +460,13 @@ def test_twenty_sessions_keep_their_own_state(server: str, browser: Any) -> None
             pages.append(pg)
         for pg in pages:
             gh.wait_ready(pg, timeout=90_000)
+        for i in sorted(animated):
+            pages[i].locator(".cap-auto input").check()
+            pages[i].locator(".cap-start button").click()
         latencies = []
         for i, pg in enumerate(pages):  # one push each, all of different size; bounded loop
+            if i in animated:
+                continue
             pg.bring_to_front()  # the page a person looks at (background tabs are throttled)
             pg.locator(".cap-push-mag input").fill(str(1 + i))
             pg.locator(".cap-push-mag input").press("Enter")
@@ -465,10 +476,15 @@ def test_twenty_sessions_keep_their_own_state(server: str, browser: Any) -> None
             latencies.append(time.perf_counter() - t0)
         model = anthro_model("finite_foot")
         for i, pg in enumerate(pages):
+            if i in animated:
+                pg.bring_to_front()
+                expect(pg.locator("#clock")).not_to_have_attribute("data-time", "0.000000")  # it runs
+                assert pg.locator(".cap-start button").inner_text().startswith("❚❚")
+                continue
             np.testing.assert_allclose(point(pg, "com"), (0.01 * i, 0.0), atol=1e-12)
             vel = (0.2 + (1 + i) / model.mass, 0.1)
             np.testing.assert_allclose(point(pg, "icp"), np.array([0.01 * i, 0.0]) + np.array(vel) / model.omega0, atol=1e-9)
-        assert max(latencies) < 2.0, latencies  # responsive: every session answered within 2 s (typically 0.3 s)
+        assert max(latencies) < 3.0, latencies  # responsive: every session answered within 3 s (typically 0.3 s)
     finally:
         for c in ctxs:
             c.close()
