@@ -118,7 +118,9 @@ class _FrameBudget:
 
     def interval(self) -> float:
         """Shortest time between two frames of one session (s)."""
-        return max(FRAME_PERIOD_MS / 1000.0, len(self.running) * self.cost / self.share)
+        n = len(self.running)
+        period = FRAME_PERIOD_MS / 1000.0
+        return period if n <= 1 else max(period, n * self.cost / self.share)  # one session always gets every frame
 
     def record(self, seconds: float) -> None:
         self.cost = 0.9 * self.cost + 0.1 * seconds
