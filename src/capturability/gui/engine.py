@@ -30,6 +30,7 @@ from ..dynamics import com_evolution, lunge_remaining_effect
 from ..errors import CapturabilityError, InvalidParameterError, InvalidTypeError
 from ..foot import Foot
 from ..models import GaitModel, LIPMFiniteFoot, LIPMPointFoot, LIPMReactionMass, LIPMReactionMassPointFoot
+from ..simulation import closest_point_in_polygon
 from ..state import Lunge, State
 from .regions_layer import RegionView, compute_regions
 
@@ -210,14 +211,7 @@ def _optimal_yaw_for(params: Parameters, s: State) -> float:
 
 def _project_onto_polygon(p: np.ndarray, poly: np.ndarray) -> np.ndarray:
     """Nearest point of the convex CCW polygon ``poly`` (n, 2) to ``p`` (2,)."""
-    e = np.roll(poly, -1, axis=0) - poly
-    rel = p - poly
-    if np.all(e[:, 0] * rel[:, 1] - e[:, 1] * rel[:, 0] >= 0):
-        return p.copy()
-    ee = np.einsum("ij,ij->i", e, e)
-    t = np.clip(np.einsum("ij,ij->i", rel, e) / np.where(ee > 0, ee, 1.0), 0.0, 1.0)
-    cand = poly + t[:, None] * e
-    return np.asarray(cand[int(np.argmin(np.linalg.norm(cand - p, axis=1)))])
+    return closest_point_in_polygon(p, poly)
 
 
 @dataclass
