@@ -100,6 +100,16 @@ def main() -> None:
             ref = np.array([baseline_margins(model, s, quad_segs=256) for s in states])
             rel = np.max(np.abs(exact - ref) / np.maximum(exact, 1e-9) * (exact > 1e-9))
             print(f"{name:26s} {label:38s} {ours_per * 1e6:9.1f}us {base_per * 1e6:11.1f}us {base_per / ours_per:7.1f} {rel:11.2e}")
+            if batch:  # the same states one call each: median of the single-call times
+                singles = [state[i] for i in range(count)]
+                per = []
+                for s1 in singles:
+                    t0 = time.perf_counter()
+                    _ = model.capture_regions(s1).margins
+                    per.append(time.perf_counter() - t0)
+                med = statistics.median(per)
+                print(f"{name:26s} {'  same states, one call each (median)':38s} {med * 1e6:9.1f}us {base_per * 1e6:11.1f}us "
+                      f"{base_per / med:7.1f}")
 
 
 def _variant(base: cap.LIPMReactionMass, name: str) -> cap.GaitModel:

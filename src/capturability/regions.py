@@ -27,6 +27,7 @@ point tests are inscribed polygons whose chords deviate from the arcs by at most
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Iterator
 from typing import TYPE_CHECKING, Any
 
@@ -79,18 +80,31 @@ class CaptureRegions:
     True
     """
 
-    def __init__(self, model: GaitModel, state: State, n_values: tuple[float, ...], data: dict[str, np.ndarray],
-                 pieces: ag.Pieces, margins: np.ndarray, chord_tol: float, footholds: BaseGeometry | None) -> None:
+    def __init__(self, model: GaitModel, state: State, n_values: tuple[float, ...], data: dict[str, np.ndarray] | None,
+                 pieces: ag.Pieces | None, margins: np.ndarray, chord_tol: float, footholds: BaseGeometry | None) -> None:
         self.model = model
         self.state = state
         self.n_values = n_values
-        self._data = data
-        self._pieces = pieces
+        self._data_ = data
+        self._pieces_ = pieces
         self.margins = margins.reshape(state.shape + (len(n_values),))
         self.margins.setflags(write=False)
         self.chord_tol = chord_tol
         self.footholds = footholds
         self._cache: dict[tuple[int, int], BaseGeometry] = {}
+
+    # -- construction data (computed on first use when the margins came from the compiled kernel)
+    @property
+    def _data(self) -> dict[str, np.ndarray]:
+        if self._data_ is None:
+            self._data_, self._pieces_ = _construction(self.model, self.state, self.n_values)
+        return self._data_
+
+    @property
+    def _pieces(self) -> ag.Pieces:
+        if self._pieces_ is None:
+            self._data_, self._pieces_ = _construction(self.model, self.state, self.n_values)
+        return self._pieces_
 
     # -- indexing ------------------------------------------------------------------------
     @property
@@ -294,18 +308,58 @@ def capture_regions(model: GaitModel, state: State, n_max: int = 4, *, footholds
 
         chord_tol = v.scalar("chord_tol", chord_tol, unit="m", positive=True)
     holds = _footholds.as_geometry(footholds)
+    fast = _fast_kernel()
+    if holds is None and fast is not None:
+        d_off, window = _offsets(model, n_values)
+        xi, radius, b = model._effective_icp(state)  # validates the state
+        feet = model._foot_world(b["ankle"], b["foot_yaw"])
+        k = np.expm1(model.omega0 * np.maximum(0.0, model.dt_step - b["time_since_step"]))
+        area = fast.margins(xi, radius, b["ankle"], feet, k, model.l_max, model.z0, d_off, window)
+        return CaptureRegions(model, state, n_values, None, None, area, float(chord_tol), None)
+    data, p = _construction(model, state, n_values)
+    area = ag.area(p)[:, 1:]
+    area = np.where(data["captured"][:, None], math.pi * model.l_max**2, area)
+    if holds is not None:
+        area = _footholds.clipped_areas(p, data, holds, model.l_max)[:, 1:]
+    return CaptureRegions(model, state, n_values, data, p, area, float(chord_tol), holds)
+
+
+def _offsets(model: GaitModel, n_values: tuple[float, ...]) -> tuple[np.ndarray, float]:
+    """d_{N-1} of the model without lunge for each N (m), and the window radius about the ankle (m)."""
     d_off = np.array([model._d_no_lunge(n - 1) for n in n_values])
-    window = model.l_max + model.r_max + float(d_off[-1])
+    return d_off, model.l_max + model.r_max + float(d_off[-1])
+
+
+def _construction(model: GaitModel, state: State, n_values: tuple[float, ...]) -> tuple[dict[str, np.ndarray], ag.Pieces]:
+    """Regions A, B, the wedge and the boundary pieces of every level (numpy reference path)."""
+    d_off, window = _offsets(model, n_values)
     w = model._wedge(state, window=window)
     delta = w["delta"]
     rho = np.concatenate([delta[:, None], delta[:, None] + d_off[None, :]], axis=1)  # level 0: region C
     poly = w["wedge"] - w["ankle"][:, None, :]
     radius = np.full(len(delta), model.l_max)
     p = ag.pieces(poly, rho, radius)
-    area = ag.area(p)[:, 1:]
-    area = np.where(w["captured"][:, None], math.pi * model.l_max**2, area)
     data = dict(w)
     data["rho"] = rho
-    if holds is not None:
-        area = _footholds.clipped_areas(p, data, holds, model.l_max)[:, 1:]
-    return CaptureRegions(model, state, n_values, data, p, area, float(chord_tol), holds)
+    return data, p
+
+
+_FAST: Any = None
+
+
+def _fast_kernel() -> Any:
+    """The compiled margin kernel (:mod:`capturability._fast`), or ``None`` without numba.
+
+    Set ``CAPTURABILITY_NO_NUMBA=1`` to force the numpy path (same results to 1e-12).
+    """
+    global _FAST
+    if _FAST is None:
+        if os.environ.get("CAPTURABILITY_NO_NUMBA"):
+            return None
+        try:
+            from . import _fast
+
+            _FAST = _fast
+        except ImportError:  # pragma: no cover - numba missing
+            _FAST = False
+    return _FAST or None
