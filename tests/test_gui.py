@@ -372,6 +372,28 @@ def test_stepping_stones_clip_regions(open_page: Any) -> None:
     assert margin_shown(page, "inf") == pytest.approx(R.margin(math.inf), rel=1e-6)
 
 
+def test_draw_polygon_stepping_stone(open_page: Any) -> None:
+    page = open_page({**ANTHRO, "model": "finite_foot"})
+    page.locator(".cap-mode button", has_text="polygon").click()
+    page.locator(".cap-finish-stone button").click()  # nothing clicked yet: refused with a message
+    expect(page.get_by_text("needs at least 3 vertices")).to_be_visible()
+    verts = [(0.15, -0.25), (0.55, -0.2), (0.5, 0.3), (0.2, 0.2)]
+    for x, y in verts:
+        click_data(page, x, y)
+        expect(page.get_by_text(f"Stone vertex {verts.index((x, y)) + 1} at")).to_be_visible()
+    page.locator(".cap-finish-stone button").click()
+    expect(page.get_by_text("Stepping stone added with 4 vertices")).to_be_visible()
+    stones = gh.source(page, "footholds")
+    assert len(stones["xs"]) == 1
+    stone = np.column_stack([stones["xs"][0], stones["ys"][0]])
+    # the clicked points land within 1.5 px of the requested data coordinates
+    for v in verts:
+        assert np.min(np.linalg.norm(stone - np.array(v), axis=1)) < 0.02
+    R = anthro_model("finite_foot").capture_regions(anthro_state(), n_max=4, footholds=[Polygon(stone)])
+    assert margin_shown(page, "inf") == pytest.approx(R.margin(math.inf), rel=1e-6)
+    assert margin_shown(page, "inf") <= Polygon(stone).area * (1 + 1e-9)
+
+
 def test_load_stepping_stones_file(open_page: Any, tmp_path: Path) -> None:
     page = open_page({**ANTHRO, "model": "finite_foot"})
     stones = [[[0.2, -0.3], [0.5, -0.3], [0.5, 0.0], [0.2, 0.0]], [[0.3, 0.2], [0.6, 0.2], [0.45, 0.5]]]

@@ -31,7 +31,7 @@ from bokeh.models.annotations.arrows import NormalHead
 from bokeh.models.widgets.markups import Div
 from bokeh.plotting import figure
 
-from ..errors import CapturabilityError, LungeConstraintError
+from ..errors import CapturabilityError, InvalidParameterError, LungeConstraintError
 from .engine import MODEL_LABELS, PRESETS, Explorer, Parameters, flags_of_kind, kind_from_flags
 from .export import REGION_COLORS, icp_line, render_view
 from .regions_layer import N_VALUES, n_label
@@ -194,6 +194,7 @@ class ExplorerApp:
         self._syncing = False
         self._sent: dict[str, Any] = {}
         self._last_panes = 0.0
+        self._draft: list[tuple[float, float]] = []  # vertices of a stepping stone being drawn (m)
         self.frames = 0
         self._build_plot()
         self._build_widgets()
@@ -228,6 +229,8 @@ class ExplorerApp:
             return s
 
         p.patches("xs", "ys", source=src("footholds", xs=[], ys=[]), fill_color="#d9c8a9", line_color="#8c6d46", fill_alpha=0.9)
+        p.line("x", "y", source=src("stone_draft", x=[], y=[]), line_color="#8c6d46", line_dash="dashed", line_width=2)
+        p.scatter("x", "y", source=self.src["stone_draft"], marker="square", size=7, color="#8c6d46")
         for n in reversed(N_VALUES):
             col = REGION_COLORS[n]
             p.multi_polygons(
@@ -302,7 +305,7 @@ class ExplorerApp:
         self.w_mode = pn.widgets.RadioButtonGroup(
             css_classes=["cap-mode"],
             name="click sets",
-            options=["step", "CoP", "stone"],
+            options=["step", "CoP", "stone", "polygon"],
             value="step",
             button_type="primary",
             button_style="outline",
@@ -373,6 +376,8 @@ class ExplorerApp:
         )
         self.w_use_stones.param.watch(lambda e: self._set_option("use_footholds", bool(e.new)), "value")
         self.w_clear_stones = pn.widgets.Button(css_classes=["cap-clear-stones"], name="Clear stones", width=110)
+        self.w_finish_stone = pn.widgets.Button(css_classes=["cap-finish-stone"], name="Close polygon", width=130)
+        self.w_finish_stone.on_click(lambda e: self._do(self._finish_stone))
         self.w_clear_stones.on_click(lambda e: self._do(self.ex.footholds.clear))
         self.w_load_stones = pn.widgets.FileInput(css_classes=["cap-load-stones"], accept=".json", name="load stones (JSON)", width=280)
         self.w_load_stones.param.watch(self._on_load_stones, "value")
@@ -447,6 +452,7 @@ class ExplorerApp:
             pn.pane.Markdown("### Stepping stones"),
             self.w_use_stones,
             pn.Row(self.w_stone_size, self.w_clear_stones),
+            pn.Row(self.w_finish_stone, pn.pane.Markdown("'polygon' clicks add vertices", styles={"font-size": "12px"})),
             self.w_load_stones,
             pn.pane.Markdown("### Export / load"),
             pn.Row(self.w_png, self.w_svg, self.w_json),
@@ -553,6 +559,10 @@ class ExplorerApp:
         mode = self.w_mode.value
         if any(mods.get(k) for k in ("shift", "ctrl", "alt")) or mode == "CoP":
             self.ex.set_cop(p)
+        elif mode == "polygon":
+            if not self._draft or not np.allclose(self._draft[-1], p):  # a double click adds one vertex
+                self._draft.append(p)
+            self.ex.message = f"Stone vertex {len(self._draft)} at ({p[0]:.3f}, {p[1]:.3f}); 'Close polygon' makes the stone."
         elif mode == "stone":
             h = max(float(self.w_stone_size.value or 0.1), 1e-3) / 2
             square = [(p[0] - h, p[1] - h), (p[0] + h, p[1] - h), (p[0] + h, p[1] + h), (p[0] - h, p[1] + h)]
@@ -561,6 +571,15 @@ class ExplorerApp:
             self.ex.message = f"Stepping stone added at ({p[0]:.3f}, {p[1]:.3f})."
         else:
             self.ex.request_step(p)
+        self.redraw()
+
+    def _finish_stone(self) -> None:
+        """Turn the clicked vertices into a stepping stone (their convex hull)."""
+        if len(self._draft) < 3:
+            raise InvalidParameterError("footholds", f"a stepping stone needs at least 3 vertices (clicked {len(self._draft)})")
+        pts, self._draft = self._draft, []
+        self.ex.add_foothold(pts)
+        self.ex.message = f"Stepping stone added with {len(pts)} vertices."
         self.redraw()
 
     def _on_right_click(self, _attr: str, _old: Any, new: Any) -> None:
@@ -711,6 +730,8 @@ class ExplorerApp:
             lines = R.lines.get(n, [])
             data[f"region_line_{KEY[n]}"] = {"xs": [ln[0] for ln in lines], "ys": [ln[1] for ln in lines]}
         data["footholds"] = {"xs": [p[:, 0].tolist() for p in ex.footholds], "ys": [p[:, 1].tolist() for p in ex.footholds]}
+        draft = self._draft + self._draft[:1] if len(self._draft) > 2 else self._draft
+        data["stone_draft"] = {"x": [q[0] for q in draft], "y": [q[1] for q in draft]}
         fps = [ex.foot_world(a, y) for a, y in ex.sim.footprints]
         data["footprints"] = {"xs": [f[:, 0].tolist() for f in fps if len(f) > 1], "ys": [f[:, 1].tolist() for f in fps if len(f) > 1]}
         data["footprint_points"] = {"x": [float(f[0, 0]) for f in fps if len(f) == 1], "y": [float(f[0, 1]) for f in fps if len(f) == 1]}
