@@ -140,6 +140,16 @@ def _inside_rounded(x: float, y: float, p: np.ndarray, valid: np.ndarray, any_va
 
 
 @njit(cache=True)
+def _record(cross_ang: np.ndarray, cross_kind: np.ndarray, nc: int, x: float, y: float, R: float, tol: float, kind: int) -> int:
+    """Append (x, y) as a crossing of the step circle (kind +1 entry, -1 exit) if it lies on it."""
+    if abs(math.hypot(x, y) - R) <= tol:
+        cross_ang[nc] = math.atan2(y, x) % TWO_PI
+        cross_kind[nc] = kind
+        return nc + 1
+    return nc
+
+
+@njit(cache=True)
 def _areas(p: np.ndarray, rhos: np.ndarray, R: float) -> np.ndarray:
     """Exact areas of (P ⊕ disk(rho)) ∩ disk(0, R) for each rho (P relative to the circle centre)."""
     m = p.shape[0]
@@ -218,14 +228,8 @@ def _areas(p: np.ndarray, rhos: np.ndarray, R: float) -> np.ndarray:
             bx = s0x + hi * dx
             by = s0y + hi * dy
             total += 0.5 * (ax * by - ay * bx)
-            if abs(math.hypot(ax, ay) - R) <= tol:
-                cross_ang[nc] = math.atan2(ay, ax) % TWO_PI
-                cross_kind[nc] = 1
-                nc += 1
-            if abs(math.hypot(bx, by) - R) <= tol:
-                cross_ang[nc] = math.atan2(by, bx) % TWO_PI
-                cross_kind[nc] = -1
-                nc += 1
+            nc = _record(cross_ang, cross_kind, nc, ax, ay, R, tol, 1)
+            nc = _record(cross_ang, cross_kind, nc, bx, by, R, tol, -1)
         # vertex arcs
         if rho > 0:
             for j in range(m):
@@ -263,14 +267,8 @@ def _areas(p: np.ndarray, rhos: np.ndarray, R: float) -> np.ndarray:
                     pbx = ox + rho * math.cos(ah)
                     pby = oy + rho * math.sin(ah)
                     total += 0.5 * (rho * rho * (ah - al) + ox * (pby - pay) - oy * (pbx - pax))
-                    if abs(math.hypot(pax, pay) - R) <= tol:
-                        cross_ang[nc] = math.atan2(pay, pax) % TWO_PI
-                        cross_kind[nc] = 1
-                        nc += 1
-                    if abs(math.hypot(pbx, pby) - R) <= tol:
-                        cross_ang[nc] = math.atan2(pby, pbx) % TWO_PI
-                        cross_kind[nc] = -1
-                        nc += 1
+                    nc = _record(cross_ang, cross_kind, nc, pax, pay, R, tol, 1)
+                    nc = _record(cross_ang, cross_kind, nc, pbx, pby, R, tol, -1)
         # arcs of the step circle: reference direction in the widest gap between crossings
         ref = 0.0
         if nc > 0:
