@@ -381,24 +381,13 @@ class ExplorerApp:
         self.w_clear_stones.on_click(lambda e: self._do(self.ex.footholds.clear))
         self.w_load_stones = pn.widgets.FileInput(css_classes=["cap-load-stones"], accept=".json", name="load stones (JSON)", width=280)
         self.w_load_stones.param.watch(self._on_load_stones, "value")
-        self.w_png = pn.widgets.FileDownload(
-            css_classes=["cap-png"],
-            callback=lambda: self._export("png"),
-            filename="capture_regions.png",
-            label="PNG",
-            button_type="light",
-            width=85,
-            embed=False,
-        )
-        self.w_svg = pn.widgets.FileDownload(
-            css_classes=["cap-svg"],
-            callback=lambda: self._export("svg"),
-            filename="capture_regions.svg",
-            label="SVG",
-            button_type="light",
-            width=85,
-            embed=False,
-        )
+        def view_download(fmt: str) -> pn.widgets.FileDownload:
+            return pn.widgets.FileDownload(css_classes=[f"cap-{fmt}"], callback=lambda: self._export(fmt),
+                                           filename=f"capture_regions.{fmt}", label=fmt.upper(), button_type="light",
+                                           width=85, embed=False)
+
+        self.w_png = view_download("png")
+        self.w_svg = view_download("svg")
         self.w_json = pn.widgets.FileDownload(
             css_classes=["cap-json"],
             callback=self._export_json,
