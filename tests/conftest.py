@@ -9,6 +9,8 @@
 from __future__ import annotations
 
 import math
+import sys
+from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
@@ -125,3 +127,12 @@ def general_states(draw: Any, m: cap.GaitModel) -> cap.State:
     return cap.State(com=draw(vectors()), com_velocity=draw(vectors(speed)), ankle=draw(vectors()),
                      foot_yaw=draw(angle), time_since_step=draw(st.floats(min_value=0.0, max_value=0.6)),
                      lunge=draw(lunges(time, m.has_reaction_mass)), time=time)
+
+
+@pytest.fixture(autouse=True)
+def _close_figures() -> Iterator[None]:
+    """Close every matplotlib figure a test left open (only when pyplot was imported)."""
+    yield
+    plt = sys.modules.get("matplotlib.pyplot")
+    if plt is not None:
+        plt.close("all")

@@ -13,7 +13,6 @@ import re
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 from PIL import Image  # noqa: E402
@@ -26,12 +25,6 @@ from capturability import plotting, presets  # noqa: E402
 from .conftest import paper_figures_model  # noqa: E402
 
 E = math.exp(-1.0)
-
-
-@pytest.fixture(autouse=True)
-def _close_figures():
-    yield
-    plt.close("all")
 
 
 def hand_d(n: int, r: float = 0.0, lunge: float = 0.0) -> float:

@@ -23,12 +23,6 @@ from capturability import plotting  # noqa: E402
 E = math.exp(-1.0)
 
 
-@pytest.fixture(autouse=True)
-def _close_figures():
-    yield
-    plt.close("all")
-
-
 def rect_model(reaction_mass: bool = False) -> cap.GaitModel:
     foot = cap.Foot.rectangle(front=0.2, back=0.06, width=0.1)
     if reaction_mass:
