@@ -140,6 +140,95 @@ def _verts(g: BaseGeometry) -> np.ndarray:
     return shapely.get_coordinates(g)
 
 
+def _verts_all(geoms: np.ndarray) -> list[np.ndarray]:
+    """:func:`_verts` of every geometry of an array (one shapely call): a Polygon's exterior without
+    the closing vertex, all coordinates of anything else."""
+    if len(geoms) == 0:
+        return []
+    is_poly = shapely.get_type_id(geoms) == 3
+    rings = np.where(is_poly, shapely.get_exterior_ring(geoms), geoms)
+    xy, idx = shapely.get_coordinates(rings, return_index=True)
+    parts = np.split(xy, np.cumsum(np.bincount(idx, minlength=len(geoms)))[:-1])
+    return [v[:-1] if poly and len(v) else v for v, poly in zip(parts, is_poly, strict=True)]
+
+
+def _pad(vs: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """Vertex lists as one (K, m, 2) array padded with the last vertex (NaN for an empty list), and their lengths."""
+    counts = np.array([len(v) for v in vs], dtype=int)
+    out = np.full((len(vs), max(int(counts.max(initial=0)), 1), 2), np.nan)
+    for k, v in enumerate(vs):
+        if len(v):
+            out[k, : len(v)] = v
+            out[k, len(v):] = v[-1]
+    return out, counts
+
+
+def _dmax(pa: np.ndarray, pb: np.ndarray) -> np.ndarray:
+    """Largest vertex distance of every pair of convex polygons (padded vertex arrays; inf for an empty one)."""
+    if len(pa) == 0 or len(pb) == 0:
+        return np.zeros((len(pa), len(pb)))
+    d = np.sqrt(((pa[:, None, :, None, :] - pb[None, :, None, :, :]) ** 2).sum(-1))
+    return np.nan_to_num(d.max(axis=(2, 3)), nan=np.inf)
+
+
+def _dmin(ga: np.ndarray, gb: np.ndarray, pa: np.ndarray, pb: np.ndarray, need: np.ndarray, limit: float) -> np.ndarray:
+    """Distances of the pairs of polygons where ``need`` (shapely, one call), except where a lower
+    bound (vertex centres and radii of the padded vertex arrays) exceeds ``limit``: there, and where
+    not needed, the lower bound (so that ``dmin <= limit`` is decided exactly wherever needed)."""
+
+    def centres(pv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        ok = ~np.isnan(pv[:, 0, 0])
+        c = np.where(ok[:, None], np.nan_to_num(pv).mean(axis=1), 0.0)  # the padding repeats a vertex: inside
+        r = np.where(ok, np.hypot(*(np.nan_to_num(pv) - c[:, None]).transpose(2, 0, 1)).max(axis=1), np.inf)
+        return c, r
+
+    (ca, ra), (cb, rb) = centres(pa), centres(pb)
+    low = np.hypot(*(ca[:, None] - cb[None]).transpose(2, 0, 1)) - ra[:, None] - rb[None]
+    ia, ib = np.nonzero(need & (low <= limit))
+    if len(ia):
+        low[ia, ib] = shapely.distance(ga[ia], gb[ib])
+    return low
+
+
+def _restrict(geoms: np.ndarray, pv: np.ndarray, counts: np.ndarray, lmax: float) -> np.ndarray:
+    r"""The points of each geometry within l_max of all vertices of its partner (padded vertices ``pv``):
+    :math:`A \cap \bigcap_{\mathbf b \in \mathrm{vert}(B)} D(\mathbf b, l_{max})`, inscribed disk polygons."""
+    disk = _disk(lmax, False)
+    g = np.array(geoms, dtype=object)
+    for k in range(pv.shape[1] if len(pv) else 0):
+        sel = np.nonzero((counts > k) & ~shapely.is_empty(g))[0]
+        if len(sel) == 0:
+            break
+        g[sel] = shapely.intersection(g[sel], shapely.polygons(disk[None] + pv[sel, k][:, None]))
+    return g
+
+
+class _Measure:
+    """Vertices, distances and step-disk clipping of a list of cells (one round of :class:`_Cells`)."""
+
+    def __init__(self, cells: np.ndarray, step_poly: BaseGeometry, lm: float) -> None:
+        self.cells = cells
+        self.first = shapely.intersection(cells, step_poly)
+        self.verts = _verts_all(cells)
+        self.fverts = _verts_all(self.first)
+        self.pv, self.counts = _pad(self.verts)
+        self.pf, _ = _pad(self.fverts)
+        self.fvalid = ~shapely.is_empty(self.first)
+        self.dmax = _dmax(self.pv, self.pv)
+        self.diam = np.diag(self.dmax).copy()
+        self.fdmax = _dmax(self.pf, self.pv)
+        # the smallest distances matter only where the largest exceed l_max (else: fully reachable)
+        far = self.dmax > lm
+        d = np.triu(_dmin(cells, cells, self.pv, self.pv, np.triu(far, k=1), lm), k=1)
+        self.dmin = np.where(far, d + d.T, self.dmax)
+        need = self.fvalid[:, None] & (self.fdmax > lm)
+        self.fdmin = np.where(need, _dmin(self.first, cells, self.pf, self.pv, need, lm), self.fdmax)
+        self.fdmin[~self.fvalid] = np.inf
+
+    def mixed(self, lm: float) -> np.ndarray:
+        return ((self.dmin <= lm) & (self.dmax > lm)) | ((self.fdmin <= lm) & (self.fdmax > lm))  # type: ignore[no-any-return]
+
+
 class _Cells:
     r"""The stones (relative to the ankle, clipped to the reach disk) and the reachability of their pairs.
 
@@ -147,93 +236,81 @@ class _Cells:
     largest vertex distance), *mixed* when only some are. For a mixed pair the inner
     approximation restricts A to :math:`A \cap \bigcap_{b \in \mathrm{vert}(B)} D(b, l_{max})`
     (the points of A that reach all of B; inscribed disk polygons), the outer one keeps A.
+
+    The pairs are flat arrays in the order (earlier cell, later cell): ``pair_a``, ``pair_b`` and
+    the (restricted) vertices of A, ``pair_verts``; the first steps likewise ``first_a``,
+    ``first_b``, ``first_geom`` (the cell clipped to the step disk, restricted for the inner
+    approximation of a mixed pair).
     """
 
     def __init__(self, stones: list[np.ndarray], lmax: float, reach: np.ndarray, step: np.ndarray, outer: bool) -> None:
         reach_poly = Polygon(reach)
         step_poly = Polygon(step)
-        cells: list[BaseGeometry] = []
-        for s in stones:
-            g = Polygon(s).intersection(reach_poly)
-            if g.area > 0:
-                cells.append(shapely.convex_hull(g))
+        clipped = shapely.intersection(np.array([Polygon(s) for s in stones], dtype=object), reach_poly)
+        cells = shapely.convex_hull(clipped[shapely.area(clipped) > 0]) if len(clipped) else np.empty(0, dtype=object)
         lm = lmax * (1.0 + 1e-12)
         # split the cells of partly reachable pairs (bisection across the longer side), a few rounds
+        meas: _Measure | None = None
         for _ in range(SPLIT_ROUNDS):
-            if len(cells) < 2 and not cells:
+            if len(cells) == 0:
                 break
-            arr = np.array(cells, dtype=object)
-            first = shapely.intersection(arr, step_poly)
-            vs = [_verts(g) for g in cells]
-            dmax = _dmax(vs, vs)
-            dmin = shapely.distance(arr[:, None], arr[None, :])
-            fvs = [_verts(g) for g in first]
-            fdmax = _dmax(fvs, vs)
-            fdmin = np.where(shapely.is_empty(first)[:, None], np.inf, shapely.distance(first[:, None], arr[None, :]))
-            mixed = ((dmin <= lm) & (dmax > lm)) | ((fdmin <= lm) & (fdmax > lm))
-            diam = np.array([_diam(v) for v in vs])
-            bad = np.nonzero((mixed.any(axis=0) | mixed.any(axis=1)) & (diam > CELL_MIN * lmax))[0]
+            meas = _Measure(cells, step_poly, lm)
+            mixed = meas.mixed(lm)
+            bad = np.nonzero((mixed.any(axis=0) | mixed.any(axis=1)) & (meas.diam > CELL_MIN * lmax))[0]
             if len(bad) == 0 or len(cells) + len(bad) > CELLS_MAX:
                 break
             bad_set = set(int(b) for b in bad)
-            cells = [part for i, g in enumerate(cells) for part in (_bisect(g) if i in bad_set else [g])]
-        self.cells = np.array(cells, dtype=object)
-        self.first = shapely.intersection(self.cells, step_poly) if cells else np.empty(0, dtype=object)
-        self.verts = [_verts(g) for g in self.cells]
+            parts = [part for i, g in enumerate(cells) for part in (_bisect(g) if i in bad_set else [g])]
+            cells = np.empty(len(parts), dtype=object)
+            cells[:] = parts
+            meas = None
         n = len(cells)
-        disk = _disk(lmax, False)
+        self.cells = cells
         self.mixed_size = 0.0
-        self.succ: list[list[tuple[int, np.ndarray]]] = [[] for _ in range(n)]
-        self.first_succ: list[list[tuple[int, BaseGeometry]]] = [[] for _ in range(n)]
+        empty = np.zeros(0, dtype=int)
+        self.pair_a, self.pair_b, self.pair_verts = empty, empty, np.zeros((0, 1, 2))
+        self.first_a, self.first_b, self.first_geom = empty, empty, np.empty(0, dtype=object)
+        self.first_full = np.zeros(0, dtype=bool)
         if n == 0:
+            self.first = np.empty(0, dtype=object)
+            self.verts: list[np.ndarray] = []
             return
-        diam = np.array([_diam(v) for v in self.verts])
-        nv = max(len(v) for v in self.verts)
-        pad = np.array([np.vstack([v, np.repeat(v[:1], nv - len(v), 0)]) for v in self.verts])
-        dmax = np.sqrt(((pad[:, None, :, None, :] - pad[None, :, None, :, :]) ** 2).sum(-1)).max(axis=(2, 3))
-        dmin = shapely.distance(self.cells[:, None], self.cells[None, :])
-        fvalid = ~shapely.is_empty(self.first)
-        fdmin = np.where(fvalid[:, None], shapely.distance(self.first[:, None], self.cells[None, :]), np.inf)
-
-        def restrict(g: BaseGeometry, b: int) -> BaseGeometry:
-            for q in self.verts[b]:
-                g = g.intersection(Polygon(disk + q))
-                if g.is_empty:
-                    break
-            return g
-
-        for a in range(n):
-            for b in range(n):
-                if dmax[a, b] <= lm:
-                    self.succ[a].append((b, self.verts[a]))
-                elif dmin[a, b] <= lm:
-                    self.mixed_size = max(self.mixed_size, float(diam[a] + diam[b]))
-                    g = self.cells[a] if outer else restrict(self.cells[a], b)
-                    if not g.is_empty and g.area > 0:
-                        self.succ[a].append((b, _verts(shapely.convex_hull(g))))
-                if fvalid[a] and fdmin[a, b] <= lm:
-                    f = self.first[a]
-                    fmax = float(np.sqrt(((_verts(f)[:, None] - self.verts[b][None]) ** 2).sum(-1)).max())
-                    if fmax > lm:
-                        self.mixed_size = max(self.mixed_size, _diam(_verts(f)) + float(diam[b]))
-                        if not outer:
-                            f = restrict(f, b)
-                    if not f.is_empty and f.area > 0:
-                        self.first_succ[a].append((b, f))
-
-
-def _dmax(va: list[np.ndarray], vb: list[np.ndarray]) -> np.ndarray:
-    """Largest vertex distance of every pair of convex polygons (the largest point distance)."""
-    if not va or not vb:
-        return np.zeros((len(va), len(vb)))
-    na, nb = max(max(len(v) for v in va), 1), max(max(len(v) for v in vb), 1)
-
-    def pad(vs: list[np.ndarray], m: int) -> np.ndarray:
-        return np.array([np.vstack([v, np.repeat(v[:1], m - len(v), 0)]) if len(v) else np.full((m, 2), np.nan) for v in vs])
-
-    pa, pb = pad(va, na), pad(vb, nb)
-    d = np.sqrt(((pa[:, None, :, None, :] - pb[None, :, None, :, :]) ** 2).sum(-1))
-    return np.nan_to_num(d.max(axis=(2, 3)), nan=np.inf)
+        if meas is None:
+            meas = _Measure(cells, step_poly, lm)
+        self.first, self.verts = meas.first, meas.verts
+        full = meas.dmax <= lm
+        mixed = ~full & (meas.dmin <= lm)
+        if mixed.any():
+            ia, ib = np.nonzero(mixed)
+            self.mixed_size = float((meas.diam[ia] + meas.diam[ib]).max())
+        pa, pb = np.nonzero(full | mixed)
+        verts = [meas.verts[a] for a in pa]
+        keep = np.ones(len(pa), dtype=bool)
+        mix = np.nonzero(mixed[pa, pb])[0]
+        if len(mix):
+            g = cells[pa[mix]]
+            if not outer:
+                g = _restrict(g, meas.pv[pb[mix]], meas.counts[pb[mix]], lmax)
+            ok = ~shapely.is_empty(g) & (shapely.area(g) > 0)
+            keep[mix[~ok]] = False
+            for k, v in zip(mix[ok], _verts_all(shapely.convex_hull(g[ok])), strict=True):
+                verts[k] = v
+        self.pair_a, self.pair_b = pa[keep], pb[keep]
+        self.pair_verts = _pad([v for v, k in zip(verts, keep, strict=True) if k])[0]
+        # first steps: the cell clipped to the step disk, and a later cell within reach of some of it
+        fa, fb = np.nonzero(meas.fvalid[:, None] & (meas.fdmin <= lm))
+        fg = meas.first[fa]
+        fmix = np.nonzero(meas.fdmax[fa, fb] > lm)[0]
+        full_f = np.ones(len(fa), dtype=bool)
+        if len(fmix):
+            fdiam = np.array([_diam(v) for v in meas.fverts])
+            self.mixed_size = max(self.mixed_size, float((fdiam[fa[fmix]] + meas.diam[fb[fmix]]).max()))
+            if not outer:
+                fg = fg.copy()
+                fg[fmix] = _restrict(fg[fmix], meas.pv[fb[fmix]], meas.counts[fb[fmix]], lmax)
+                full_f[fmix] = False
+        ok = ~shapely.is_empty(fg) & (shapely.area(fg) > 0) if len(fg) else np.zeros(0, dtype=bool)
+        self.first_a, self.first_b, self.first_geom, self.first_full = fa[ok], fb[ok], fg[ok], full_f[ok]
 
 
 def _bisect(g: BaseGeometry) -> list[BaseGeometry]:
@@ -288,8 +365,11 @@ class _Support:
         """Support of convex polygons (vertex arrays), all at once (padded with a repeated vertex)."""
         if not verts:
             return _Support(np.zeros((0, len(u))), np.zeros((0, len(u), 2)))
-        m = max(len(v) for v in verts)
-        pad = np.array([np.vstack([v, np.repeat(v[-1:], m - len(v), 0)]) for v in verts])  # (K, m, 2)
+        return _Support.of_padded(_pad(verts)[0], u)
+
+    @staticmethod
+    def of_padded(pad: np.ndarray, u: np.ndarray) -> _Support:
+        """Support of convex polygons given as a (K, m, 2) array padded with a repeated vertex."""
         d = pad @ u.T  # (K, m, D)
         i = np.argmax(d, axis=1)  # (K, D)
         h = np.take_along_axis(d, i[:, None, :], axis=1)[:, 0]
@@ -317,33 +397,119 @@ class _Support:
         return shapely.convex_hull(shapely.polygons(np.concatenate([pts, pts[:, :1]], axis=1)))  # type: ignore[no-any-return]
 
 
-def _concat(items: list[_Support]) -> _Support:
-    return _Support(np.concatenate([s.h for s in items]), np.concatenate([s.p for s in items]))
+def _gather(a: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """``a[r[k, d], d]`` for an (N, D) or (N, D, 2) array and row indices r (K, D) (one flat take)."""
+    n_dir = a.shape[1]
+    return np.take(a.reshape((-1,) + a.shape[2:]), r * n_dir + np.arange(n_dir), axis=0)
 
 
-def _prune(x: _Support, outer: bool) -> _Support:
-    """At most PIECES_MAX sets: drop sets whose support function is below another one's on every
-    direction (inside its outer polygon: the inner union stays inner, the outer union outer), then
-    beyond PIECES_MAX drop the smallest (inner) or merge them into the hull of their union (outer)."""
-    if len(x) <= 1:
-        return x
-    order = np.argsort(-x.h.sum(axis=1), kind="stable")
-    x = x.take(order)
-    m = min(len(x), 3 * PIECES_MAX)
-    top = x.h[:m]
-    tol = 1e-12 * (1.0 + float(np.abs(top).max()))
-    below = np.all(top[:, None, :] <= top[None, :, :] + tol, axis=2)  # below[i, j]: X_i inside X_j
-    drop = np.any(np.triu(below.T, k=1), axis=0)  # inside an earlier (larger) set
-    keep = np.nonzero(~drop)[0]
-    rest = np.concatenate([keep[PIECES_MAX - 1:] if outer else keep[:0], np.arange(m, len(x))])
-    keep = keep[:PIECES_MAX - 1] if outer and len(rest) else keep[:PIECES_MAX]
-    kept = x.take(keep)
-    if outer and len(rest):
-        sub = x.take(rest)
-        j = np.argmax(sub.h, axis=0)
-        cols = np.arange(sub.h.shape[1])
-        kept = _concat([kept, _Support(sub.h[j, cols][None], sub.p[j, cols][None])])
-    return kept
+def _ragged(offs: np.ndarray, which: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Row indices of the groups ``which`` (group g = rows offs[g]:offs[g+1]), concatenated, and their counts."""
+    cnt = offs[which + 1] - offs[which]
+    start = np.repeat(offs[which] - (np.cumsum(cnt) - cnt), cnt)
+    return start + np.arange(int(cnt.sum())), cnt
+
+
+def _prune(h: np.ndarray, own: np.ndarray, groups: int, outer: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per group (the candidate suffix sets of one cell: the rows where ``own == g``, in order), at
+    most PIECES_MAX sets: sorted by the sum of the support function (largest first, stable), drop
+    the sets whose support function is below an earlier one's on every direction (inside its outer
+    polygon: the inner union stays inner, the outer union outer) among the first 3 PIECES_MAX, then
+    beyond PIECES_MAX drop the others (inner) or merge them into the hull of their union (outer).
+
+    Returns the support functions of the kept sets (grouped, in order), for every kept set and
+    direction the input row that supplies it (its own row; the largest row of a merged set), and
+    the group offsets."""
+    n_rows, n_dir = h.shape
+    order = np.lexsort((-h.sum(axis=1), own))
+    own_s = own[order]
+    size = np.bincount(own_s, minlength=groups)
+    offs = np.concatenate([[0], np.cumsum(size)])
+    rank = np.arange(n_rows) - offs[own_s]
+    m = np.minimum(size, 3 * PIECES_MAX)
+    top = rank < m[own_s]
+    mt = int(m.max(initial=0))
+    top_rows = order[top]
+    big = np.full((groups, mt, n_dir), -np.inf)
+    big[own_s[top], rank[top]] = h[top_rows]
+    absmax = np.zeros((groups, mt))
+    absmax[own_s[top], rank[top]] = np.abs(h[top_rows]).max(axis=1)
+    tol = 1e-12 * (1.0 + absmax.max(axis=1))
+    raised = big + tol[:, None, None]
+    # X_j inside an earlier X_i: a coarse subset of the directions first, then all of them
+    cand = np.tril(np.ones((groups, mt, mt), dtype=bool), k=-1)
+    for d in range(0, n_dir, 8):
+        cand &= big[:, :, None, d] <= raised[:, None, :, d]
+    g_, j_, i_ = np.nonzero(cand)
+    flat_big, flat_raised = big.reshape(-1, n_dir), raised.reshape(-1, n_dir)
+    inside = np.all(np.take(flat_big, g_ * mt + j_, axis=0) <= np.take(flat_raised, g_ * mt + i_, axis=0), axis=1)
+    drop = np.zeros((groups, mt), dtype=bool)
+    drop[g_[inside], j_[inside]] = True
+    kept = top.copy()
+    kept[top] = ~drop[own_s[top], rank[top]]
+    csum = np.concatenate([[0], np.cumsum(kept)])
+    kr = csum[1:] - 1 - csum[offs[:-1]][own_s]  # rank among the kept sets of the group
+    n_kept = csum[offs[1:]] - csum[offs[:-1]]
+    if not outer:
+        final = order[kept & (kr < PIECES_MAX)]
+        return (h[final], np.broadcast_to(final[:, None], (len(final), n_dir)),
+                np.concatenate([[0], np.cumsum(np.bincount(own[final], minlength=groups))]))
+    has_rest = (n_kept >= PIECES_MAX) | (size > m)
+    final_s = kept & ~(has_rest[own_s] & (kr >= PIECES_MAX - 1))
+    rest_s = has_rest[own_s] & ~final_s & (kept | ~top)
+    final = order[final_s]
+    out_src = [np.broadcast_to(final[:, None], (len(final), n_dir))]
+    out_own = [own[final]]
+    gr = np.nonzero(has_rest)[0]
+    if len(gr):
+        # the hull of the union of the rest: the largest support (first of the largest, in rank order)
+        rest = order[rest_s]
+        slot = np.searchsorted(gr, own[rest])
+        r_cnt = np.bincount(slot, minlength=len(gr))
+        r_off = np.concatenate([[0], np.cumsum(r_cnt)])
+        pad = np.full((len(gr), int(r_cnt.max()), n_dir), -np.inf)
+        pad[slot, np.arange(len(rest)) - r_off[slot]] = h[rest]
+        out_src.append(rest[r_off[:-1][:, None] + np.argmax(pad, axis=1)])
+        out_own.append(gr)
+    src = np.concatenate(out_src)
+    srt = np.argsort(np.concatenate(out_own), kind="stable")
+    src = src[srt]
+    return _gather(h, src), src, np.concatenate([[0], np.cumsum(np.bincount(np.concatenate(out_own), minlength=groups))])
+
+
+def _suffix_sets(cells: _Cells, u: np.ndarray, beta: float, levels: int, outer: bool
+                 ) -> list[tuple[np.ndarray, np.ndarray | None, np.ndarray]]:
+    r"""Suffix target sets per level m = 0 … levels-1: (h, p, offsets), the sets of cell c in rows
+    offsets[c]:offsets[c+1] (cell c followed by at most m more footholds, eq. (22) unrolled):
+    level 0 the cells, level m from level m-1 by :math:`\mathrm{conv}(S \cup ((1-\beta)S \oplus \beta X))`
+    over the pairs (S, X's cell), all cells at once. The support points p (only the inner
+    approximation draws them; ``None`` for the outer one) are formed for the kept sets only."""
+    n_cells, n_dir = len(cells.cells), len(u)
+    base = _Support.of_padded(_pad(cells.verts)[0], u)
+    pair = _Support.of_padded(cells.pair_verts, u) if len(cells.pair_a) else _Support(np.zeros((0, n_dir)),
+                                                                                         np.zeros((0, n_dir, 2)))
+    out: list[tuple[np.ndarray, np.ndarray | None, np.ndarray]] = [(base.h, None if outer else base.p,
+                                                                      np.arange(n_cells + 1))]
+    for _m in range(1, levels):
+        h, p, offs = out[-1]
+        rows, cnt = _ragged(offs, cells.pair_b)
+        which = np.repeat(np.arange(len(cells.pair_b)), cnt)  # the (restricted) predecessor of each set
+        sh = pair.h[which]
+        hm = (1.0 - beta) * sh + beta * h[rows]  # (1-β)S ⊕ βX
+        own = np.concatenate([np.arange(n_cells), cells.pair_a[which]])  # per cell: its own set first, then the grown
+        kh, src, koffs = _prune(np.concatenate([base.h, np.maximum(sh, hm)]), own, n_cells, outer)
+        kp = None
+        if p is not None:
+            grown = src >= n_cells
+            g = np.where(grown, src - n_cells, 0)
+            w_, r_ = which[g], rows[g]
+            sp = _gather(pair.p, w_)
+            pm = (1.0 - beta) * sp + beta * _gather(p, r_)
+            shk = _gather(pair.h, w_)
+            first_wins = shk >= (1.0 - beta) * shk + beta * _gather(h, r_)  # conv(S ∪ ((1-β)S ⊕ βX))
+            kp = np.where(grown[..., None], np.where(first_wins[..., None], sp, pm), _gather(base.p, np.where(grown, 0, src)))
+        out.append((kh, kp, koffs))
+    return out
 
 
 def _levels(model: GaitModel, calc: State, stones: list[np.ndarray], n_max: int, outer: bool
@@ -367,55 +533,58 @@ def _levels(model: GaitModel, calc: State, stones: list[np.ndarray], n_max: int,
         c_sup = _Support.of([wedge], u)
         c_sup = _Support(c_sup.h + rho, c_sup.p + rho * u[None])
     c_poly = (c_sup.outer(u) if outer else c_sup.inner())[0]
-    # suffix sets L[m][c]: target sets X of cell c followed by at most m more footholds (eq. 22 unrolled)
-    all_base = _Support.of(list(cells.verts), u)
-    base = [all_base.take(slice(c, c + 1)) for c in range(n_cells)]
-    pair_c2 = [np.array([c2 for c2, _v in cells.succ[c]], dtype=int) for c in range(n_cells)]
-    pair_sup = [_Support.of([v for _c2, v in cells.succ[c]], u) for c in range(n_cells)]
-    suffix: list[list[_Support]] = [base]
-    for _m in range(1, n_max - 1):
-        prev = suffix[-1]
-        stack = _concat(prev) if prev else _Support(np.zeros((0, len(u))), np.zeros((0, len(u), 2)))
-        sizes = np.array([len(x) for x in prev], dtype=int)
-        offs = np.concatenate([[0], np.cumsum(sizes)])
-        cur = []
-        for c in range(n_cells):
-            c2s = pair_c2[c]
-            if len(c2s) == 0 or sizes[c2s].sum() == 0:
-                cur.append(base[c])
-                continue
-            counts = sizes[c2s]
-            which = np.repeat(np.arange(len(c2s)), counts)  # the (restricted) predecessor of each set
-            idx = np.concatenate([np.arange(offs[c2], offs[c2 + 1]) for c2 in c2s])
-            sh, sp = pair_sup[c].h[which], pair_sup[c].p[which]
-            xh, xp = stack.h[idx], stack.p[idx]
-            hm = (1.0 - beta) * sh + beta * xh  # (1-β)S ⊕ βX
-            pm = (1.0 - beta) * sp + beta * xp
-            first_wins = sh >= hm  # conv(S ∪ ((1-β)S ⊕ βX))
-            grown = _Support(np.maximum(sh, hm), np.where(first_wins[..., None], sp, pm))
-            cur.append(_prune(_concat([base[c], grown]), outer))
-        suffix.append(cur)
+    # suffix sets: target sets X of cell c followed by at most m more footholds
+    suffix = _suffix_sets(cells, u, beta, max(n_max - 1, 1), outer)
     first = cells.first
-    r1_parts = [shapely.intersection(first[c], c_poly) for c in range(n_cells) if not first[c].is_empty]
-    out = [shapely.union_all(r1_parts) if r1_parts else Polygon()]
+    r1_parts = shapely.intersection(first[~shapely.is_empty(first)], c_poly) if n_cells else []
+    out = [shapely.union_all(r1_parts) if len(r1_parts) else Polygon()]
+    need = np.unique(cells.first_b)
+    slot = np.searchsorted(need, cells.first_b)
+    # support of every first-step foothold set f on the directions: max and min of u . vertex
+    f_pad = _pad(_verts_all(cells.first_geom))[0]
+    f_proj = f_pad @ u.T if len(f_pad) else np.zeros((0, 1, len(u)))
+    f_hi, f_lo = f_proj.max(axis=1), f_proj.min(axis=1)  # (F, D)
+    tol = 1e-9 * lmax
     for n in range(2, n_max + 1):
-        lib = suffix[n - 2]
-        polys: dict[int, np.ndarray] = {}
-        parts = [out[-1]]
-        for c in range(n_cells):
-            for c2, f in cells.first_succ[c]:
-                if len(lib[c2]) == 0:
-                    continue
-                if c2 not in polys:
-                    x = lib[c2]
-                    # H(X) = conv(C ∪ (C ⊕ -βX)/(1-β)): support max(h_C(u), (h_C(u) + β h_X(-u))/(1-β))
-                    hg = (c_sup.h + beta * x.h[:, opp]) / (1.0 - beta)
-                    pg = (c_sup.p - beta * x.p[:, opp]) / (1.0 - beta)
-                    c_wins = c_sup.h >= hg
-                    hx = _Support(np.maximum(c_sup.h, hg), np.where(c_wins[..., None], c_sup.p, pg))
-                    polys[c2] = hx.outer(u) if outer else hx.inner()
-                parts.extend(shapely.intersection(polys[c2], f))
-        out.append(shapely.union_all(parts))
+        h, p, offs = suffix[n - 2]
+        if len(need) == 0:
+            out.append(out[-1])
+            continue
+        rows, cnt = _ragged(offs, need)
+        # H(X) = conv(C ∪ (C ⊕ -βX)/(1-β)): support max(h_C(u), (h_C(u) + β h_X(-u))/(1-β))
+        hg = (c_sup.h + beta * h[rows][:, opp]) / (1.0 - beta)
+        hx = np.maximum(c_sup.h, hg)
+        px = None
+        if p is not None:
+            pg = (c_sup.p - beta * p[rows][:, opp]) / (1.0 - beta)
+            px = np.where((c_sup.h >= hg)[..., None], c_sup.p, pg)
+        # the H(X) of the later cell of every first step (pair k), intersected with that step's foothold set f_k
+        idx, pcnt = _ragged(np.concatenate([[0], np.cumsum(cnt)]), slot)
+        k_of = np.repeat(np.arange(len(slot)), pcnt)
+        # decided without shapely (exactly the same pieces): f_k beyond a tangent line of H is disjoint
+        # from it; f_k inside H's polygon is the piece itself. Inner polygon = hull of the support points
+        # p_j: a point x with u_j.x < u_j.p_(j+1) for all j is in none of the ears (p_j, v_j, p_(j+1))
+        # between it and the tangent-line polygon, so in the hull; outer polygon: u_j.x < h_j for all j.
+        apart = np.any(f_lo[k_of] > hx[idx] + tol, axis=1)
+        bound = hx if px is None else np.einsum("kdi,di->kd", np.roll(px, -1, axis=1), u)
+        within = np.all(f_hi[k_of] < bound[idx] - tol, axis=1)
+        whole = np.zeros(len(slot), dtype=bool)
+        whole[k_of[within]] = True
+        # a first cell wholly covered through an unrestricted foothold set: its other pieces are inside it
+        covered = np.zeros(n_cells, dtype=bool)
+        covered[cells.first_a[whole & cells.first_full]] = True
+        whole &= ~covered[cells.first_a]
+        cell_whole = np.nonzero(covered)[0]
+        todo = ~apart & ~whole[k_of] & ~covered[cells.first_a[k_of]]
+        sets = np.unique(idx[todo])
+        pieces = np.empty(0, dtype=object)
+        if len(sets):
+            sup = _Support(hx[sets], np.zeros((0, len(u), 2)) if px is None else px[sets])
+            polys = np.empty(len(hx), dtype=object)
+            polys[sets] = sup.outer(u) if px is None else sup.inner()
+            pieces = shapely.intersection(polys[idx[todo]], cells.first_geom[k_of[todo]])
+        out.append(shapely.union_all(np.concatenate([np.array([out[-1]], dtype=object), first[cell_whole],
+                                                     cells.first_geom[whole], pieces])))
     world = [shapely.affinity.translate(_polygonal(g), ankle[0], ankle[1]) for g in out]
     return world, cells.mixed_size, n_cells
 
