@@ -167,8 +167,8 @@ def _dmax(pa: np.ndarray, pb: np.ndarray) -> np.ndarray:
     """Largest vertex distance of every pair of convex polygons (padded vertex arrays; inf for an empty one)."""
     if len(pa) == 0 or len(pb) == 0:
         return np.zeros((len(pa), len(pb)))
-    d = np.sqrt(((pa[:, None, :, None, :] - pb[None, :, None, :, :]) ** 2).sum(-1))
-    return np.nan_to_num(d.max(axis=(2, 3)), nan=np.inf)
+    d2 = ((pa[:, None, :, None, :] - pb[None, :, None, :, :]) ** 2).sum(-1)
+    return np.nan_to_num(np.sqrt(d2.max(axis=(2, 3))), nan=np.inf)  # sqrt is monotone: the same as max of sqrt
 
 
 def _dmin(ga: np.ndarray, gb: np.ndarray, pa: np.ndarray, pb: np.ndarray, need: np.ndarray, limit: float) -> np.ndarray:
@@ -237,8 +237,9 @@ class _Cells:
     approximation restricts A to :math:`A \cap \bigcap_{b \in \mathrm{vert}(B)} D(b, l_{max})`
     (the points of A that reach all of B; inscribed disk polygons), the outer one keeps A.
 
-    The pairs are flat arrays in the order (earlier cell, later cell): ``pair_a``, ``pair_b`` and
-    the (restricted) vertices of A, ``pair_verts``; the first steps likewise ``first_a``,
+    The pairs are flat arrays in the order (earlier cell, later cell): ``pair_a``, ``pair_b``,
+    ``pair_own`` (A itself; else the mixed pair's set of A, whose vertices are the rows of
+    ``mixed_verts`` in order: restricted, or A's hull for the outer approximation); the first steps likewise ``first_a``,
     ``first_b``, ``first_geom`` (the cell clipped to the step disk, restricted for the inner
     approximation of a mixed pair).
     """
@@ -259,16 +260,13 @@ class _Cells:
             bad = np.nonzero((mixed.any(axis=0) | mixed.any(axis=1)) & (meas.diam > CELL_MIN * lmax))[0]
             if len(bad) == 0 or len(cells) + len(bad) > CELLS_MAX:
                 break
-            bad_set = set(int(b) for b in bad)
-            parts = [part for i, g in enumerate(cells) for part in (_bisect(g) if i in bad_set else [g])]
-            cells = np.empty(len(parts), dtype=object)
-            cells[:] = parts
+            cells = _bisect(cells, bad)
             meas = None
         n = len(cells)
         self.cells = cells
         self.mixed_size = 0.0
         empty = np.zeros(0, dtype=int)
-        self.pair_a, self.pair_b, self.pair_verts = empty, empty, np.zeros((0, 1, 2))
+        self.pair_a, self.pair_b, self.pair_own, self.mixed_verts = empty, empty, np.zeros(0, dtype=bool), np.zeros((0, 1, 2))
         self.first_a, self.first_b, self.first_geom = empty, empty, np.empty(0, dtype=object)
         self.first_full = np.zeros(0, dtype=bool)
         if n == 0:
@@ -284,8 +282,9 @@ class _Cells:
             ia, ib = np.nonzero(mixed)
             self.mixed_size = float((meas.diam[ia] + meas.diam[ib]).max())
         pa, pb = np.nonzero(full | mixed)
-        verts = [meas.verts[a] for a in pa]
         keep = np.ones(len(pa), dtype=bool)
+        own = np.ones(len(pa), dtype=bool)
+        mixed_verts: list[np.ndarray] = []
         mix = np.nonzero(mixed[pa, pb])[0]
         if len(mix):
             g = cells[pa[mix]]
@@ -293,10 +292,10 @@ class _Cells:
                 g = _restrict(g, meas.pv[pb[mix]], meas.counts[pb[mix]], lmax)
             ok = ~shapely.is_empty(g) & (shapely.area(g) > 0)
             keep[mix[~ok]] = False
-            for k, v in zip(mix[ok], _verts_all(shapely.convex_hull(g[ok])), strict=True):
-                verts[k] = v
-        self.pair_a, self.pair_b = pa[keep], pb[keep]
-        self.pair_verts = _pad([v for v, k in zip(verts, keep, strict=True) if k])[0]
+            own[mix] = False
+            mixed_verts = _verts_all(shapely.convex_hull(g[ok]))
+        self.pair_a, self.pair_b, self.pair_own = pa[keep], pb[keep], own[keep]
+        self.mixed_verts = _pad(mixed_verts)[0] if mixed_verts else np.zeros((0, 1, 2))
         # first steps: the cell clipped to the step disk, and a later cell within reach of some of it
         fa, fb = np.nonzero(meas.fvalid[:, None] & (meas.fdmin <= lm))
         fg = meas.first[fa]
@@ -313,19 +312,23 @@ class _Cells:
         self.first_a, self.first_b, self.first_geom, self.first_full = fa[ok], fb[ok], fg[ok], full_f[ok]
 
 
-def _bisect(g: BaseGeometry) -> list[BaseGeometry]:
-    x0, y0, x1, y1 = g.bounds
-    if x1 - x0 >= y1 - y0:
-        xm = 0.5 * (x0 + x1)
-        halves = [shapely.box(x0 - 1, y0 - 1, xm, y1 + 1), shapely.box(xm, y0 - 1, x1 + 1, y1 + 1)]
-    else:
-        ym = 0.5 * (y0 + y1)
-        halves = [shapely.box(x0 - 1, y0 - 1, x1 + 1, ym), shapely.box(x0 - 1, ym, x1 + 1, y1 + 1)]
-    out = []
-    for hb in halves:
-        part = g.intersection(hb)
-        if part.area > 0:
-            out.append(shapely.convex_hull(part))
+def _bisect(cells: np.ndarray, bad: np.ndarray) -> np.ndarray:
+    """The cells with those in ``bad`` cut in two across their longer side (halves with area, hulled), in order."""
+    x0, y0, x1, y1 = shapely.bounds(cells[bad]).T
+    wide = x1 - x0 >= y1 - y0
+    xm, ym = 0.5 * (x0 + x1), 0.5 * (y0 + y1)
+    lo = shapely.box(x0 - 1, y0 - 1, np.where(wide, xm, x1 + 1), np.where(wide, y1 + 1, ym))
+    hi = shapely.box(np.where(wide, xm, x0 - 1), np.where(wide, y0 - 1, ym), x1 + 1, y1 + 1)
+    halves = shapely.intersection(np.repeat(cells[bad], 2), np.stack([lo, hi], axis=1).ravel())
+    ok = shapely.area(halves) > 0
+    halves[ok] = shapely.convex_hull(halves[ok])
+    parts: list[Any] = []
+    at = dict(zip(bad.tolist(), range(len(bad)), strict=True))
+    for i, g in enumerate(cells):
+        k = at.get(i)
+        parts.extend([g] if k is None else [h for h, o in zip(halves[2 * k:2 * k + 2], ok[2 * k:2 * k + 2], strict=True) if o])
+    out = np.empty(len(parts), dtype=object)
+    out[:] = parts
     return out
 
 
@@ -339,12 +342,15 @@ def _directions(extra: list[np.ndarray]) -> np.ndarray:
     """Unit directions (D, 2) sorted by angle: DIRECTIONS uniform ones, the outward edge normals of the
     polygons in ``extra`` (so that their edges are exact), all with their opposites."""
     ang = [2.0 * math.pi * np.arange(DIRECTIONS) / DIRECTIONS]
-    for v in extra:
-        if len(v) >= 2:
-            e = np.roll(v, -1, axis=0) - v
-            keep = np.hypot(e[:, 0], e[:, 1]) > 0
-            a = np.arctan2(-e[keep, 0], e[keep, 1])  # outward normal of a CCW edge
-            ang += [a, a + math.pi]
+    extra = [v for v in extra if len(v) >= 2]
+    if extra:
+        v = np.concatenate(extra)
+        nxt = np.concatenate([np.roll(np.arange(len(x)), -1) for x in extra]) + np.repeat(
+            np.cumsum([0] + [len(x) for x in extra[:-1]]), [len(x) for x in extra])
+        e = v[nxt] - v
+        keep = np.hypot(e[:, 0], e[:, 1]) > 0
+        a = np.arctan2(-e[keep, 0], e[keep, 1])  # outward normal of a CCW edge
+        ang += [a, a + math.pi]
     a = np.unique(np.round(np.mod(np.concatenate(ang), 2.0 * math.pi), 12))
     return np.stack([np.cos(a), np.sin(a)], axis=1)
 
@@ -410,16 +416,16 @@ def _ragged(offs: np.ndarray, which: np.ndarray) -> tuple[np.ndarray, np.ndarray
     return start + np.arange(int(cnt.sum())), cnt
 
 
-def _prune(h: np.ndarray, own: np.ndarray, groups: int, outer: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _prune(h: np.ndarray, own: np.ndarray, groups: int, outer: bool) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:
     """Per group (the candidate suffix sets of one cell: the rows where ``own == g``, in order), at
     most PIECES_MAX sets: sorted by the sum of the support function (largest first, stable), drop
     the sets whose support function is below an earlier one's on every direction (inside its outer
     polygon: the inner union stays inner, the outer union outer) among the first 3 PIECES_MAX, then
-    beyond PIECES_MAX drop the others (inner) or merge them into the hull of their union (outer).
+    beyond PIECES_MAX drop the others (inner) or merge them into the hull of their union (outer:
+    the largest support on every direction).
 
-    Returns the support functions of the kept sets (grouped, in order), for every kept set and
-    direction the input row that supplies it (its own row; the largest row of a merged set), and
-    the group offsets."""
+    Returns the support functions of the kept sets (grouped, in order), their input rows (inner;
+    ``None`` for the outer approximation, which needs no support points) and the group offsets."""
     n_rows, n_dir = h.shape
     order = np.lexsort((-h.sum(axis=1), own))
     own_s = own[order]
@@ -430,10 +436,11 @@ def _prune(h: np.ndarray, own: np.ndarray, groups: int, outer: bool) -> tuple[np
     top = rank < m[own_s]
     mt = int(m.max(initial=0))
     top_rows = order[top]
+    top_h = h[top_rows]
     big = np.full((groups, mt, n_dir), -np.inf)
-    big[own_s[top], rank[top]] = h[top_rows]
+    big[own_s[top], rank[top]] = top_h
     absmax = np.zeros((groups, mt))
-    absmax[own_s[top], rank[top]] = np.abs(h[top_rows]).max(axis=1)
+    absmax[own_s[top], rank[top]] = np.abs(top_h).max(axis=1)
     tol = 1e-12 * (1.0 + absmax.max(axis=1))
     raised = big + tol[:, None, None]
     # X_j inside an earlier X_i: a coarse subset of the directions first, then all of them
@@ -442,9 +449,19 @@ def _prune(h: np.ndarray, own: np.ndarray, groups: int, outer: bool) -> tuple[np
         cand &= big[:, :, None, d] <= raised[:, None, :, d]
     g_, j_, i_ = np.nonzero(cand)
     flat_big, flat_raised = big.reshape(-1, n_dir), raised.reshape(-1, n_dir)
-    inside = np.all(np.take(flat_big, g_ * mt + j_, axis=0) <= np.take(flat_raised, g_ * mt + i_, axis=0), axis=1)
-    drop = np.zeros((groups, mt), dtype=bool)
-    drop[g_[inside], j_[inside]] = True
+    jj, ii = g_ * mt + j_, g_ * mt + i_
+
+    def inside(sel: np.ndarray) -> np.ndarray:
+        return np.all(np.take(flat_big, jj[sel], axis=0) <= np.take(flat_raised, ii[sel], axis=0), axis=1)  # type: ignore[no-any-return]
+
+    # the first candidate of every set (the largest) mostly decides it; the others only for the rest
+    first = np.nonzero(np.concatenate([[True], jj[1:] != jj[:-1]]))[0]
+    drop = np.zeros(groups * mt, dtype=bool)
+    drop[jj[first[inside(first)]]] = True
+    more = np.nonzero(~drop[jj])[0]
+    more = more[~np.isin(more, first)]
+    drop[jj[more[inside(more)]]] = True
+    drop = drop.reshape(groups, mt)
     kept = top.copy()
     kept[top] = ~drop[own_s[top], rank[top]]
     csum = np.concatenate([[0], np.cumsum(kept)])
@@ -452,29 +469,20 @@ def _prune(h: np.ndarray, own: np.ndarray, groups: int, outer: bool) -> tuple[np
     n_kept = csum[offs[1:]] - csum[offs[:-1]]
     if not outer:
         final = order[kept & (kr < PIECES_MAX)]
-        return (h[final], np.broadcast_to(final[:, None], (len(final), n_dir)),
-                np.concatenate([[0], np.cumsum(np.bincount(own[final], minlength=groups))]))
+        return h[final], final, np.concatenate([[0], np.cumsum(np.bincount(own[final], minlength=groups))])
     has_rest = (n_kept >= PIECES_MAX) | (size > m)
     final_s = kept & ~(has_rest[own_s] & (kr >= PIECES_MAX - 1))
-    rest_s = has_rest[own_s] & ~final_s & (kept | ~top)
+    rest = order[has_rest[own_s] & ~final_s & (kept | ~top)]  # grouped (the sort is by group first)
     final = order[final_s]
-    out_src = [np.broadcast_to(final[:, None], (len(final), n_dir))]
-    out_own = [own[final]]
     gr = np.nonzero(has_rest)[0]
+    out_h, out_own = [h[final]], [own[final]]
     if len(gr):
-        # the hull of the union of the rest: the largest support (first of the largest, in rank order)
-        rest = order[rest_s]
-        slot = np.searchsorted(gr, own[rest])
-        r_cnt = np.bincount(slot, minlength=len(gr))
-        r_off = np.concatenate([[0], np.cumsum(r_cnt)])
-        pad = np.full((len(gr), int(r_cnt.max()), n_dir), -np.inf)
-        pad[slot, np.arange(len(rest)) - r_off[slot]] = h[rest]
-        out_src.append(rest[r_off[:-1][:, None] + np.argmax(pad, axis=1)])
+        r_cnt = np.bincount(own[rest], minlength=groups)[gr]
+        out_h.append(np.maximum.reduceat(h[rest], np.concatenate([[0], np.cumsum(r_cnt)[:-1]]), axis=0))
         out_own.append(gr)
-    src = np.concatenate(out_src)
-    srt = np.argsort(np.concatenate(out_own), kind="stable")
-    src = src[srt]
-    return _gather(h, src), src, np.concatenate([[0], np.cumsum(np.bincount(np.concatenate(out_own), minlength=groups))])
+    oo = np.concatenate(out_own)
+    srt = np.argsort(oo, kind="stable")
+    return np.concatenate(out_h)[srt], None, np.concatenate([[0], np.cumsum(np.bincount(oo, minlength=groups))])
 
 
 def _suffix_sets(cells: _Cells, u: np.ndarray, beta: float, levels: int, outer: bool
@@ -486,28 +494,38 @@ def _suffix_sets(cells: _Cells, u: np.ndarray, beta: float, levels: int, outer: 
     approximation draws them; ``None`` for the outer one) are formed for the kept sets only."""
     n_cells, n_dir = len(cells.cells), len(u)
     base = _Support.of_padded(_pad(cells.verts)[0], u)
-    pair = _Support.of_padded(cells.pair_verts, u) if len(cells.pair_a) else _Support(np.zeros((0, n_dir)),
-                                                                                         np.zeros((0, n_dir, 2)))
+    # the set S of the earlier cell of each pair: the cell itself, or the mixed pair's own polygon
+    pair_h, pair_p = base.h[cells.pair_a], base.p[cells.pair_a]
+    if len(cells.mixed_verts):
+        mixed = _Support.of_padded(cells.mixed_verts, u)
+        pair_h[~cells.pair_own], pair_p[~cells.pair_own] = mixed.h, mixed.p
     out: list[tuple[np.ndarray, np.ndarray | None, np.ndarray]] = [(base.h, None if outer else base.p,
                                                                       np.arange(n_cells + 1))]
     for _m in range(1, levels):
         h, p, offs = out[-1]
         rows, cnt = _ragged(offs, cells.pair_b)
         which = np.repeat(np.arange(len(cells.pair_b)), cnt)  # the (restricted) predecessor of each set
-        sh = pair.h[which]
-        hm = (1.0 - beta) * sh + beta * h[rows]  # (1-β)S ⊕ βX
-        own = np.concatenate([np.arange(n_cells), cells.pair_a[which]])  # per cell: its own set first, then the grown
-        kh, src, koffs = _prune(np.concatenate([base.h, np.maximum(sh, hm)]), own, n_cells, outer)
+        cand = np.empty((n_cells + len(rows), n_dir))
+        cand[:n_cells] = base.h  # per cell: its own set first, then the grown ones
+        grown = cand[n_cells:]
+        np.take(h, rows, axis=0, out=grown, mode="clip")  # (rows are valid; "raise" would buffer)
+        grown *= beta
+        sh = np.take(pair_h, which, axis=0)
+        grown += sh * (1.0 - beta)  # (1-β)S ⊕ βX
+        np.maximum(sh, grown, out=grown)  # conv(S ∪ ((1-β)S ⊕ βX))
+        own = np.concatenate([np.arange(n_cells), cells.pair_a[which]])
+        kh, src, koffs = _prune(cand, own, n_cells, outer)
         kp = None
-        if p is not None:
-            grown = src >= n_cells
-            g = np.where(grown, src - n_cells, 0)
+        if p is not None and src is not None:
+            is_grown = src >= n_cells
+            g = np.where(is_grown, src - n_cells, 0)
             w_, r_ = which[g], rows[g]
-            sp = _gather(pair.p, w_)
-            pm = (1.0 - beta) * sp + beta * _gather(p, r_)
-            shk = _gather(pair.h, w_)
-            first_wins = shk >= (1.0 - beta) * shk + beta * _gather(h, r_)  # conv(S ∪ ((1-β)S ⊕ βX))
-            kp = np.where(grown[..., None], np.where(first_wins[..., None], sp, pm), _gather(base.p, np.where(grown, 0, src)))
+            sp = pair_p[w_]
+            shk = pair_h[w_]
+            first_wins = shk >= (1.0 - beta) * shk + beta * h[r_]
+            kp = np.where(is_grown[:, None, None],
+                          np.where(first_wins[..., None], sp, (1.0 - beta) * sp + beta * p[r_]),
+                          base.p[np.where(is_grown, 0, src)])
         out.append((kh, kp, koffs))
     return out
 
