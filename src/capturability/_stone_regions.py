@@ -427,6 +427,8 @@ def _prune(h: np.ndarray, own: np.ndarray, groups: int, outer: bool) -> tuple[np
     Returns the support functions of the kept sets (grouped, in order), their input rows (inner;
     ``None`` for the outer approximation, which needs no support points) and the group offsets."""
     n_rows, n_dir = h.shape
+    if n_rows == 0:
+        return h, (None if outer else np.zeros(0, dtype=int)), np.zeros(groups + 1, dtype=int)
     order = np.lexsort((-h.sum(axis=1), own))
     own_s = own[order]
     size = np.bincount(own_s, minlength=groups)
@@ -456,14 +458,13 @@ def _prune(h: np.ndarray, own: np.ndarray, groups: int, outer: bool) -> tuple[np
 
     # the first candidate of every set (the largest) mostly decides it; the others only for the rest
     first = np.nonzero(np.concatenate([[True], jj[1:] != jj[:-1]]))[0]
-    drop = np.zeros(groups * mt, dtype=bool)
-    drop[jj[first[inside(first)]]] = True
-    more = np.nonzero(~drop[jj])[0]
+    dropped = np.zeros(groups * mt, dtype=bool)
+    dropped[jj[first[inside(first)]]] = True
+    more = np.nonzero(~dropped[jj])[0]
     more = more[~np.isin(more, first)]
-    drop[jj[more[inside(more)]]] = True
-    drop = drop.reshape(groups, mt)
+    dropped[jj[more[inside(more)]]] = True
     kept = top.copy()
-    kept[top] = ~drop[own_s[top], rank[top]]
+    kept[top] = ~dropped[own_s[top] * mt + rank[top]]
     csum = np.concatenate([[0], np.cumsum(kept)])
     kr = csum[1:] - 1 - csum[offs[:-1]][own_s]  # rank among the kept sets of the group
     n_kept = csum[offs[1:]] - csum[offs[:-1]]

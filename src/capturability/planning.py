@@ -40,12 +40,12 @@ import numpy as np
 from shapely.geometry import Polygon
 
 from . import verify_stones as _vs
-from ._stones import as_stones, halfplanes
+from ._stones import halfplanes
 from .errors import InvalidParameterError, InvalidTypeError, SolverError
 from .models import GaitModel
 from .simulation import Action, Trajectory, simulate
 from .state import State
-from .verify_stones import _a0_max
+from .verify_stones import _a0_max, _dist_to_origin, _start, _zero_margin
 
 __all__ = ["CapturePlan", "PlanFollower", "PlanningTimeLimit", "plan_capture"]
 
@@ -294,7 +294,7 @@ def _solve(pb: _Problem, n: int, maximize: bool, time_limit: float, first: set[i
     big_r = n * pb.lmax + pb.r + 1e-9
     if np.max(np.abs(pb.xi0)) > big_r:
         return None
-    reach = [k for k, p in enumerate(pb.stones) if _dist(p) <= n * pb.lmax + 1e-12]
+    reach = [k for k, p in enumerate(pb.stones) if _dist_to_origin(p) <= n * pb.lmax + 1e-12]
     if not reach:
         return None
     grid = np.asarray(TIME_GRID)
@@ -317,7 +317,7 @@ def _solve(pb: _Problem, n: int, maximize: bool, time_limit: float, first: set[i
     lo[lay.int0:], hi[lay.int0:] = 0.0, 1.0
     integrality[lay.int0:] = 1
     for kk, k in enumerate(reach):  # step i (0-based) lands within (i + 1) l_max of the ankle
-        far = _dist(pb.stones[k])
+        far = _dist_to_origin(pb.stones[k])
         for i in range(n):
             if far > (i + 1) * pb.lmax + 1e-12:
                 hi[lay.y(i, kk)] = 0.0
@@ -414,16 +414,6 @@ def _solve(pb: _Problem, n: int, maximize: bool, time_limit: float, first: set[i
     raise SolverError(f"the planner's program (n = {n}) failed: {res.message}")
 
 
-def _dist(poly: np.ndarray) -> float:
-    a_k, b_k = halfplanes(poly)
-    if np.all(b_k >= 0):
-        return 0.0
-    e0, e1 = poly, np.roll(poly, -1, axis=0)
-    d = e1 - e0
-    tt = np.clip(np.einsum("ij,ij->i", -e0, d) / np.maximum(np.einsum("ij,ij->i", d, d), 1e-300), 0.0, 1.0)
-    return float(np.min(np.linalg.norm(e0 + tt[:, None] * d, axis=1)))
-
-
 def plan_capture(model: GaitModel, state: State, stones: Any, n_max: int = 4, *,
                  time_limit: float = 10.0) -> CapturePlan | None:
     r"""The capture plan with the fewest steps (<= n_max), all on stones, ties broken by the largest margin.
@@ -467,35 +457,16 @@ def plan_capture(model: GaitModel, state: State, stones: Any, n_max: int = 4, *,
     n_max = _check_n(n_max, minimum=0)
     if n_max > N_MAX_PLAN:
         raise InvalidParameterError("n_max", f"n_max must be <= N_MAX_PLAN = {N_MAX_PLAN} (got {n_max})")
-    if not (isinstance(time_limit, (int, float)) and math.isfinite(time_limit) and time_limit > 0):
-        raise InvalidParameterError("time_limit", f"time_limit must be a positive number of seconds (got {time_limit!r})")
-    polys = as_stones(stones)
-    model.check_state(state)
-    if state.shape != ():
-        raise InvalidParameterError("state", "plan_capture needs a single state (index the batch)")
-    if model.has_reaction_mass:
-        if state.lunge.status != "used":
-            raise InvalidParameterError("state", "plan_capture handles the lunge only once it is used "
-                                                 f"(got lunge status {state.lunge.status!r})")
-        base = model.without_reaction_mass()  # type: ignore[attr-defined]
-    else:
-        base = model
+    polys, base, ankle, xi0, foot0, t_rem = _start(model, state, stones, time_limit, "plan_capture")
     z0, w = base.z0, base.omega0
-    ankle = np.asarray(state.ankle, dtype=float)
-    xi0 = (np.asarray(state.com) + np.asarray(state.com_velocity) / w - ankle) / z0
     foot = base.foot_or_none
-    foot0 = None if foot is None else foot.placed(np.zeros(2), float(state.foot_yaw)) / z0
-    pb = _Problem(xi0=xi0, foot0=foot0, t_rem=max(0.0, base.dt_step - float(state.time_since_step)) * w,
+    pb = _Problem(xi0=xi0, foot0=foot0, t_rem=t_rem,
                   r=base.r_max / z0, lmax=base.l_max / z0, dt=base.dt_step * w,
                   stones=[(p - ankle) / z0 for p in polys],
                   d_free=[float(base.capture_limit(k)) / z0 for k in range(n_max + 1)])
     common = dict(model=model, state=state, stones=tuple(polys))
     # n = 0: the ICP is in the foot (Sec. 5.6.1, 6.5.1)
-    if foot0 is None:
-        zero = -float(np.linalg.norm(xi0))
-    else:
-        a_f, b_f = halfplanes(foot0)
-        zero = float(np.min(b_f - a_f @ xi0))
+    zero = _zero_margin(xi0, foot0)
     if zero >= -1e-9:
         icp = xi0[None] * z0 + ankle
         return CapturePlan(n_steps=0, margin=max(zero, 0.0) * z0, margin_optimal=True, footholds=np.zeros((0, 2)),

@@ -127,6 +127,32 @@ def _plain_model(model: GaitModel, state: State) -> GaitModel:
     return model
 
 
+def _start(model: GaitModel, state: State, stones: Any, time_limit: Any, who: str
+           ) -> tuple[list[np.ndarray], GaitModel, np.ndarray, np.ndarray, np.ndarray | None, float]:
+    """The stone programs' common start: validate ``time_limit`` (s), the stones and the single state,
+    then (Sec. 5.3 units) the stones, the model without an available lunge, the stance ankle (m),
+    the ICP about it (z0), the stance foot polygon about it at the state's yaw (z0; ``None`` for a
+    point foot) and the time until a step is allowed (1/omega0). ``who`` names the caller in errors."""
+    if not (isinstance(time_limit, (int, float)) and time_limit > 0 and math.isfinite(time_limit)):
+        raise InvalidParameterError("time_limit", f"time_limit must be a positive number of seconds (got {time_limit!r})")
+    polys = as_stones(stones)
+    model.check_state(state)
+    if state.shape != ():
+        raise InvalidParameterError("state", f"{who} needs a single state (index the batch)")
+    base = _plain_model(model, state)
+    return (polys, base, *_state0(base, state))
+
+
+def _state0(base: GaitModel, state: State) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, float]:
+    """Stance ankle (m), ICP about it (z0), foot polygon about it (z0; ``None``: point foot), time to a step (1/omega0)."""
+    z0, w = base.z0, base.omega0
+    ankle = np.asarray(state.ankle, dtype=float)
+    xi0 = (np.asarray(state.com) + np.asarray(state.com_velocity) / w - ankle) / z0
+    foot = base.foot_or_none
+    foot0 = None if foot is None else foot.placed(np.zeros(2), float(state.foot_yaw)) / z0
+    return ankle, xi0, foot0, max(0.0, base.dt_step - float(state.time_since_step)) * w
+
+
 def solve_on_stones(model: GaitModel, state: State, stones: Any, n: int, *, first_step: Any = None,
                     approximation: str = "inner", time_grid: tuple[float, ...] = TIME_GRID, sides: int = SIDES,
                     time_limit: float = TIME_LIMIT, maximize_margin: bool = True) -> StoneSolution | None:
@@ -166,19 +192,8 @@ def solve_on_stones(model: GaitModel, state: State, stones: Any, n: int, *, firs
     grid = np.asarray(time_grid, dtype=float)
     if grid.ndim != 1 or len(grid) == 0 or not np.all(np.isfinite(grid)) or np.any(grid < 0):
         raise InvalidParameterError("time_grid", "time_grid must be a non-empty sequence of finite delays >= 0")
-    if not (isinstance(time_limit, (int, float)) and time_limit > 0 and math.isfinite(time_limit)):
-        raise InvalidParameterError("time_limit", f"time_limit must be a positive number of seconds (got {time_limit!r})")
-    polys = as_stones(stones)
-    model.check_state(state)
-    if state.shape != ():
-        raise InvalidParameterError("state", "a single state is required here (index the batch)")
-    base = _plain_model(model, state)
+    polys, base, ankle, xi0, foot0, t_rem = _start(model, state, stones, time_limit, "the stone program")
     z0, w = base.z0, base.omega0
-    ankle = np.asarray(state.ankle, dtype=float)
-    xi0 = (np.asarray(state.com) + np.asarray(state.com_velocity) / w - ankle) / z0
-    foot = base.foot_or_none
-    foot0 = None if foot is None else foot.placed(np.zeros(2), float(state.foot_yaw)) / z0
-    t_rem = max(0.0, base.dt_step - float(state.time_since_step)) * w
     r, lmax = base.r_max / z0, base.l_max / z0
     big_r = n * lmax + r + 1e-9
     if np.max(np.abs(xi0)) > big_r:
@@ -315,14 +330,16 @@ def _dist_to_origin(poly: np.ndarray) -> float:
 def zero_step_margin(model: GaitModel, state: State) -> float:
     """Signed distance (m) of the ICP inside the current foot (>= 0 iff 0-step capturable; point foot: -distance)."""
     base = _plain_model(_check_model(model), state)
-    z0, w = base.z0, base.omega0
-    ankle = np.asarray(state.ankle, dtype=float)
-    xi0 = (np.asarray(state.com) + np.asarray(state.com_velocity) / w - ankle) / z0
-    foot = base.foot_or_none
-    if foot is None:
-        return -float(np.linalg.norm(xi0)) * z0
-    a_f, b_f = halfplanes(foot.placed(np.zeros(2), float(state.foot_yaw)) / z0)
-    return float(np.min(b_f - a_f @ xi0)) * z0
+    _ankle, xi0, foot0, _t_rem = _state0(base, state)
+    return _zero_margin(xi0, foot0) * base.z0
+
+
+def _zero_margin(xi0: np.ndarray, foot0: np.ndarray | None) -> float:
+    """Signed distance (z0) of the ICP inside the foot polygon (a point foot: -distance to the ankle)."""
+    if foot0 is None:
+        return -float(np.linalg.norm(xi0))
+    a_f, b_f = halfplanes(foot0)
+    return float(np.min(b_f - a_f @ xi0))
 
 
 def is_capturable_on_stones(model: GaitModel, state: State, stones: Any, n: int, *, first_step: Any = None,
