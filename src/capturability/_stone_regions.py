@@ -167,24 +167,33 @@ def _dmax(pa: np.ndarray, pb: np.ndarray) -> np.ndarray:
     """Largest vertex distance of every pair of convex polygons (padded vertex arrays; inf for an empty one)."""
     if len(pa) == 0 or len(pb) == 0:
         return np.zeros((len(pa), len(pb)))
-    d2 = ((pa[:, None, :, None, :] - pb[None, :, None, :, :]) ** 2).sum(-1)
+    dx = pa[:, None, :, None, 0] - pb[None, :, None, :, 0]
+    dy = pa[:, None, :, None, 1] - pb[None, :, None, :, 1]
+    d2 = dx * dx + dy * dy
     return np.nan_to_num(np.sqrt(d2.max(axis=(2, 3))), nan=np.inf)  # sqrt is monotone: the same as max of sqrt
 
 
-def _dmin(ga: np.ndarray, gb: np.ndarray, pa: np.ndarray, pb: np.ndarray, need: np.ndarray, limit: float) -> np.ndarray:
+def _dmin(ga: np.ndarray, gb: np.ndarray, pa: np.ndarray, pb: np.ndarray, need: np.ndarray, limit: float,
+          known: np.ndarray | None = None, values: np.ndarray | None = None) -> np.ndarray:
     """Distances of the pairs of polygons where ``need`` (shapely, one call), except where a lower
     bound (vertex centres and radii of the padded vertex arrays) exceeds ``limit``: there, and where
-    not needed, the lower bound (so that ``dmin <= limit`` is decided exactly wherever needed)."""
+    not needed, the lower bound (so that ``dmin <= limit`` is decided exactly wherever needed).
+    Where ``known``, ``values`` (such an answer of an earlier round for the same pair) are taken."""
 
     def centres(pv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         ok = ~np.isnan(pv[:, 0, 0])
-        c = np.where(ok[:, None], np.nan_to_num(pv).mean(axis=1), 0.0)  # the padding repeats a vertex: inside
-        r = np.where(ok, np.hypot(*(np.nan_to_num(pv) - c[:, None]).transpose(2, 0, 1)).max(axis=1), np.inf)
+        q = np.where(ok[:, None, None], pv, 0.0)
+        c = q.mean(axis=1)  # the padding repeats a vertex: inside the polygon
+        r = np.where(ok, np.hypot(q[..., 0] - c[:, None, 0], q[..., 1] - c[:, None, 1]).max(axis=1), np.inf)
         return c, r
 
     (ca, ra), (cb, rb) = centres(pa), centres(pb)
-    low = np.hypot(*(ca[:, None] - cb[None]).transpose(2, 0, 1)) - ra[:, None] - rb[None]
-    ia, ib = np.nonzero(need & (low <= limit))
+    low = np.hypot(ca[:, None, 0] - cb[None, :, 0], ca[:, None, 1] - cb[None, :, 1]) - ra[:, None] - rb[None]
+    todo = need & (low <= limit)
+    if known is not None and values is not None:
+        low[known] = values[known]
+        todo &= ~known
+    ia, ib = np.nonzero(todo)
     if len(ia):
         low[ia, ib] = shapely.distance(ga[ia], gb[ib])
     return low
@@ -195,22 +204,46 @@ def _restrict(geoms: np.ndarray, pv: np.ndarray, counts: np.ndarray, lmax: float
     :math:`A \cap \bigcap_{\mathbf b \in \mathrm{vert}(B)} D(\mathbf b, l_{max})`, inscribed disk polygons."""
     disk = _disk(lmax, False)
     g = np.array(geoms, dtype=object)
+    # a disk polygon that holds all of the geometry leaves it as it is: skipped (vertices within its inradius)
+    gv = _pad(_verts_all(g))[0]
+    inradius = lmax * math.cos(math.pi / SIDES) * (1.0 - 1e-12)
     for k in range(pv.shape[1] if len(pv) else 0):
-        sel = np.nonzero((counts > k) & ~shapely.is_empty(g))[0]
+        q = pv[:, k]
+        holds = np.all(np.hypot(gv[..., 0] - q[:, None, 0], gv[..., 1] - q[:, None, 1]) < inradius, axis=1)
+        sel = np.nonzero((counts > k) & ~holds & ~shapely.is_empty(g))[0]
         if len(sel) == 0:
-            break
-        g[sel] = shapely.intersection(g[sel], shapely.polygons(disk[None] + pv[sel, k][:, None]))
+            continue
+        g[sel] = shapely.intersection(g[sel], shapely.polygons(disk[None] + q[sel][:, None]))
     return g
 
 
 class _Measure:
-    """Vertices, distances and step-disk clipping of a list of cells (one round of :class:`_Cells`)."""
+    """Vertices, distances and step-disk clipping of a list of cells (one round of :class:`_Cells`).
 
-    def __init__(self, cells: np.ndarray, step_poly: BaseGeometry, lm: float) -> None:
+    With ``prev`` (the measure of the round before) and ``src`` (index of every cell there; -1 for
+    a new cell), the clipping, vertices and polygon distances of the unchanged cells are taken over."""
+
+    d_raw: np.ndarray  # _dmin answers cell/cell (symmetric) and first-step set/cell
+    f_raw: np.ndarray
+
+    def __init__(self, cells: np.ndarray, step_poly: BaseGeometry, lm: float, prev: _Measure | None = None,
+                 src: np.ndarray | None = None) -> None:
+        n = len(cells)
+        if prev is None or src is None:
+            src = np.full(n, -1)
+        old = src >= 0
+        fresh = np.nonzero(~old)[0]
         self.cells = cells
-        self.first = shapely.intersection(cells, step_poly)
-        self.verts = _verts_all(cells)
-        self.fverts = _verts_all(self.first)
+        self.first = np.empty(n, dtype=object)
+        self.first[fresh] = shapely.intersection(cells[fresh], step_poly)
+        self.verts: list[np.ndarray] = [np.zeros((0, 2))] * n
+        self.fverts: list[np.ndarray] = [np.zeros((0, 2))] * n
+        for i, v, f in zip(fresh, _verts_all(cells[fresh]), _verts_all(self.first[fresh]), strict=True):
+            self.verts[i], self.fverts[i] = v, f
+        if prev is not None:
+            for i in np.nonzero(old)[0]:
+                j = src[i]
+                self.first[i], self.verts[i], self.fverts[i] = prev.first[j], prev.verts[j], prev.fverts[j]
         self.pv, self.counts = _pad(self.verts)
         self.pf, _ = _pad(self.fverts)
         self.fvalid = ~shapely.is_empty(self.first)
@@ -219,10 +252,16 @@ class _Measure:
         self.fdmax = _dmax(self.pf, self.pv)
         # the smallest distances matter only where the largest exceed l_max (else: fully reachable)
         far = self.dmax > lm
-        d = np.triu(_dmin(cells, cells, self.pv, self.pv, np.triu(far, k=1), lm), k=1)
-        self.dmin = np.where(far, d + d.T, self.dmax)
+        both = old[:, None] & old[None, :]
+        ks = np.where(old, src, 0)
+        self.d_raw = np.triu(_dmin(cells, cells, self.pv, self.pv, np.triu(far, k=1), lm, both,
+                                   None if prev is None else prev.d_raw[ks[:, None], ks[None, :]]), k=1)
+        self.d_raw = self.d_raw + self.d_raw.T
+        self.dmin = np.where(far, self.d_raw, self.dmax)
         need = self.fvalid[:, None] & (self.fdmax > lm)
-        self.fdmin = np.where(need, _dmin(self.first, cells, self.pf, self.pv, need, lm), self.fdmax)
+        self.f_raw = _dmin(self.first, cells, self.pf, self.pv, need, lm, both,
+                           None if prev is None else prev.f_raw[ks[:, None], ks[None, :]])
+        self.fdmin = np.where(need, self.f_raw, self.fdmax)
         self.fdmin[~self.fvalid] = np.inf
 
     def mixed(self, lm: float) -> np.ndarray:
@@ -252,16 +291,18 @@ class _Cells:
         lm = lmax * (1.0 + 1e-12)
         # split the cells of partly reachable pairs (bisection across the longer side), a few rounds
         meas: _Measure | None = None
+        prev: _Measure | None = None
+        src: np.ndarray | None = None
         for _ in range(SPLIT_ROUNDS):
             if len(cells) == 0:
                 break
-            meas = _Measure(cells, step_poly, lm)
+            meas = _Measure(cells, step_poly, lm, prev, src)
             mixed = meas.mixed(lm)
             bad = np.nonzero((mixed.any(axis=0) | mixed.any(axis=1)) & (meas.diam > CELL_MIN * lmax))[0]
             if len(bad) == 0 or len(cells) + len(bad) > CELLS_MAX:
                 break
-            cells = _bisect(cells, bad)
-            meas = None
+            cells, src = _bisect(cells, bad)
+            prev, meas = meas, None
         n = len(cells)
         self.cells = cells
         self.mixed_size = 0.0
@@ -274,7 +315,7 @@ class _Cells:
             self.verts: list[np.ndarray] = []
             return
         if meas is None:
-            meas = _Measure(cells, step_poly, lm)
+            meas = _Measure(cells, step_poly, lm, prev, src)
         self.first, self.verts = meas.first, meas.verts
         full = meas.dmax <= lm
         mixed = ~full & (meas.dmin <= lm)
@@ -312,8 +353,9 @@ class _Cells:
         self.first_a, self.first_b, self.first_geom, self.first_full = fa[ok], fb[ok], fg[ok], full_f[ok]
 
 
-def _bisect(cells: np.ndarray, bad: np.ndarray) -> np.ndarray:
-    """The cells with those in ``bad`` cut in two across their longer side (halves with area, hulled), in order."""
+def _bisect(cells: np.ndarray, bad: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The cells with those in ``bad`` cut in two across their longer side (halves with area, hulled), in
+    order, and the index of every cell among the old ones (-1: a half)."""
     x0, y0, x1, y1 = shapely.bounds(cells[bad]).T
     wide = x1 - x0 >= y1 - y0
     xm, ym = 0.5 * (x0 + x1), 0.5 * (y0 + y1)
@@ -323,13 +365,16 @@ def _bisect(cells: np.ndarray, bad: np.ndarray) -> np.ndarray:
     ok = shapely.area(halves) > 0
     halves[ok] = shapely.convex_hull(halves[ok])
     parts: list[Any] = []
+    src: list[int] = []
     at = dict(zip(bad.tolist(), range(len(bad)), strict=True))
     for i, g in enumerate(cells):
         k = at.get(i)
-        parts.extend([g] if k is None else [h for h, o in zip(halves[2 * k:2 * k + 2], ok[2 * k:2 * k + 2], strict=True) if o])
+        new = [g] if k is None else [h for h, o in zip(halves[2 * k:2 * k + 2], ok[2 * k:2 * k + 2], strict=True) if o]
+        parts.extend(new)
+        src.extend([i if k is None else -1] * len(new))
     out = np.empty(len(parts), dtype=object)
     out[:] = parts
-    return out
+    return out, np.array(src, dtype=int)
 
 
 def _diam(v: np.ndarray) -> float:
