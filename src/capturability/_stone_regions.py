@@ -199,21 +199,23 @@ def _dmin(ga: np.ndarray, gb: np.ndarray, pa: np.ndarray, pb: np.ndarray, need: 
     return low
 
 
-def _restrict(geoms: np.ndarray, pv: np.ndarray, counts: np.ndarray, lmax: float) -> np.ndarray:
-    r"""The points of each geometry within l_max of all vertices of its partner (padded vertices ``pv``):
-    :math:`A \cap \bigcap_{\mathbf b \in \mathrm{vert}(B)} D(\mathbf b, l_{max})`, inscribed disk polygons."""
+def _restrict(geoms: np.ndarray, partner: np.ndarray, pv: np.ndarray, counts: np.ndarray, lmax: float) -> np.ndarray:
+    r"""The points of each geometry within l_max of all vertices of its partner cell (index ``partner``
+    into the padded vertices ``pv`` of the cells):
+    :math:`A \cap \bigcap_{\mathbf b \in \mathrm{vert}(B)} D(\mathbf b, l_{max})`, inscribed disk
+    polygons, one vertex of B after the other (all pairs at once); a disk polygon that holds the
+    whole geometry (its vertices within the inradius) leaves it as it is and is skipped."""
     disk = _disk(lmax, False)
     g = np.array(geoms, dtype=object)
-    # a disk polygon that holds all of the geometry leaves it as it is: skipped (vertices within its inradius)
     gv = _pad(_verts_all(g))[0]
     inradius = lmax * math.cos(math.pi / SIDES) * (1.0 - 1e-12)
-    for k in range(pv.shape[1] if len(pv) else 0):
-        q = pv[:, k]
-        holds = np.all(np.hypot(gv[..., 0] - q[:, None, 0], gv[..., 1] - q[:, None, 1]) < inradius, axis=1)
-        sel = np.nonzero((counts > k) & ~holds & ~shapely.is_empty(g))[0]
-        if len(sel) == 0:
-            continue
-        g[sel] = shapely.intersection(g[sel], shapely.polygons(disk[None] + q[sel][:, None]))
+    q, cnt = pv[partner], counts[partner]
+    for k in range(q.shape[1]):
+        qk = q[:, k]
+        holds = np.all(np.hypot(gv[..., 0] - qk[:, None, 0], gv[..., 1] - qk[:, None, 1]) < inradius, axis=1)
+        sel = np.nonzero((cnt > k) & ~holds & ~shapely.is_empty(g))[0]
+        if len(sel):
+            g[sel] = shapely.intersection(g[sel], shapely.polygons(disk[None] + qk[sel][:, None]))
     return g
 
 
@@ -330,7 +332,7 @@ class _Cells:
         if len(mix):
             g = cells[pa[mix]]
             if not outer:
-                g = _restrict(g, meas.pv[pb[mix]], meas.counts[pb[mix]], lmax)
+                g = _restrict(g, pb[mix], meas.pv, meas.counts, lmax)
             ok = ~shapely.is_empty(g) & (shapely.area(g) > 0)
             keep[mix[~ok]] = False
             own[mix] = False
@@ -347,7 +349,7 @@ class _Cells:
             self.mixed_size = max(self.mixed_size, float((fdiam[fa[fmix]] + meas.diam[fb[fmix]]).max()))
             if not outer:
                 fg = fg.copy()
-                fg[fmix] = _restrict(fg[fmix], meas.pv[fb[fmix]], meas.counts[fb[fmix]], lmax)
+                fg[fmix] = _restrict(fg[fmix], fb[fmix], meas.pv, meas.counts, lmax)
                 full_f[fmix] = False
         ok = ~shapely.is_empty(fg) & (shapely.area(fg) > 0) if len(fg) else np.zeros(0, dtype=bool)
         self.first_a, self.first_b, self.first_geom, self.first_full = fa[ok], fb[ok], fg[ok], full_f[ok]
