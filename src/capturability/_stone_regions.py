@@ -85,6 +85,22 @@ pair; 0 when there is none, then the two differ by the polygons above only). Whe
 contains every foothold reachable in n_max steps the constraint is void and the regions are the
 unconstrained ones of :mod:`capturability.regions` (exact arcs).
 
+**Computation** (no further approximation; the sets above are formed exactly as described, as
+array operations over all cells and pairs at once). The suffix sets of a level are grown for
+every pair in one step and pruned per cell in one step (support points, needed only for the inner
+polygons, are formed for the kept sets alone); the cell distances of a splitting round are kept
+for the cells it leaves unchanged. A first-step foothold set f is intersected with a polygon of
+H(X) by shapely only when two certified tests on the directions leave it open: f beyond a
+tangent line of H (:math:`\min_{\mathbf x \in f} \mathbf u_j\cdot\mathbf x > h_H(\mathbf u_j)`) is
+disjoint from it; for the inner polygon (the hull of the support points :math:`\mathbf p_j`), f with
+:math:`\max_{\mathbf x \in f} \mathbf u_j\cdot\mathbf x < \mathbf u_j\cdot\mathbf p_{j+1}` on every
+direction lies in none of the triangles :math:`(\mathbf p_j, \mathbf v_j, \mathbf p_{j+1})` between
+it and the tangent-line polygon (every point of such a triangle has
+:math:`\mathbf u_j\cdot\mathbf x \ge \mathbf u_j\cdot\mathbf p_{j+1}`), so inside the hull; for the outer
+polygon :math:`\max_f \mathbf u_j\cdot\mathbf x < h_H(\mathbf u_j)` on every direction. Both tests keep a
+margin of :math:`10^{-9} l_{max}` (an undecided piece goes to shapely), so the pieces, hence the
+regions, are those of the plain construction (checked against it in the tests).
+
 The ∞-step level is not part of the result (``n_values`` = 1 … n_max): no finite recursion
 reaches it. Reaction-mass models: an available lunge is used before the first step (region B,
 Sec. 7.6.1), as in the unconstrained construction (so "every foothold with a plan" means a plan
@@ -578,9 +594,11 @@ def _suffix_sets(cells: _Cells, u: np.ndarray, beta: float, levels: int, outer: 
     return out
 
 
-def _levels(model: GaitModel, calc: State, stones: list[np.ndarray], n_max: int, outer: bool
+def _levels(model: GaitModel, calc: State, stones: list[np.ndarray], n_max: int, outer: bool, decide: bool = True
             ) -> tuple[list[BaseGeometry], float, int]:
-    """Region geometries (world frame) for N = 1 … n_max, the mixed size (m) and the number of stones in reach."""
+    """Region geometries (world frame) for N = 1 … n_max, the mixed size (m) and the number of stones in reach.
+
+    ``decide=False`` sends every first-step piece to shapely (no certified tests; the tests compare)."""
     lmax, beta = model.l_max, model.step_ratio
     window = (n_max + 1) * lmax + 2.0 * model.r_max + model.lunge_offset_max * 3.0
     w = model._wedge(calc, window=window)
@@ -634,6 +652,8 @@ def _levels(model: GaitModel, calc: State, stones: list[np.ndarray], n_max: int,
         apart = np.any(f_lo[k_of] > hx[idx] + tol, axis=1)
         bound = hx if px is None else np.einsum("kdi,di->kd", np.roll(px, -1, axis=1), u)
         within = np.all(f_hi[k_of] < bound[idx] - tol, axis=1)
+        if not decide:
+            apart[:], within[:] = False, False
         whole = np.zeros(len(slot), dtype=bool)
         whole[k_of[within]] = True
         # a first cell wholly covered through an unrestricted foothold set: its other pieces are inside it
