@@ -150,15 +150,9 @@ def _disk(radius: float, outer: bool, sides: int = SIDES) -> np.ndarray:
     return rad * np.stack([np.cos(ang), np.sin(ang)], axis=1)
 
 
-def _verts(g: BaseGeometry) -> np.ndarray:
-    if isinstance(g, Polygon):
-        return np.asarray(g.exterior.coords)[:-1]
-    return shapely.get_coordinates(g)
-
-
 def _verts_all(geoms: np.ndarray) -> list[np.ndarray]:
-    """:func:`_verts` of every geometry of an array (one shapely call): a Polygon's exterior without
-    the closing vertex, all coordinates of anything else."""
+    """Vertices of every geometry of an array (one shapely call): a Polygon's exterior without the
+    closing vertex, all coordinates of anything else."""
     if len(geoms) == 0:
         return []
     is_poly = shapely.get_type_id(geoms) == 3
@@ -296,9 +290,10 @@ class _Cells:
 
     The pairs are flat arrays in the order (earlier cell, later cell): ``pair_a``, ``pair_b``,
     ``pair_own`` (A itself; else the mixed pair's set of A, whose vertices are the rows of
-    ``mixed_verts`` in order: restricted, or A's hull for the outer approximation); the first steps likewise ``first_a``,
-    ``first_b``, ``first_geom`` (the cell clipped to the step disk, restricted for the inner
-    approximation of a mixed pair).
+    ``mixed_verts`` in order: restricted, or A's hull for the outer approximation); the first
+    steps likewise ``first_a``, ``first_b``, ``first_geom`` (the cell clipped to the step disk,
+    restricted for the inner approximation of a mixed pair; ``first_full``: not restricted).
+    The distances of a splitting round are kept for the cells it leaves unchanged (:class:`_Measure`).
     """
 
     def __init__(self, stones: list[np.ndarray], lmax: float, reach: np.ndarray, step: np.ndarray, outer: bool) -> None:
@@ -448,9 +443,6 @@ class _Support:
     def __len__(self) -> int:
         return len(self.h)
 
-    def take(self, idx: Any) -> _Support:
-        return _Support(self.h[idx], self.p[idx])
-
     def inner(self) -> np.ndarray:
         """Convex polygons through the support points (inside the sets), shapely."""
         return shapely.convex_hull(shapely.polygons(np.concatenate([self.p, self.p[:, :1]], axis=1)))  # type: ignore[no-any-return]
@@ -464,12 +456,6 @@ class _Support:
         y = (u[:, 0] * h2 - u2[:, 0] * self.h) / det
         pts = np.stack([x, y], axis=-1)
         return shapely.convex_hull(shapely.polygons(np.concatenate([pts, pts[:, :1]], axis=1)))  # type: ignore[no-any-return]
-
-
-def _gather(a: np.ndarray, r: np.ndarray) -> np.ndarray:
-    """``a[r[k, d], d]`` for an (N, D) or (N, D, 2) array and row indices r (K, D) (one flat take)."""
-    n_dir = a.shape[1]
-    return np.take(a.reshape((-1,) + a.shape[2:]), r * n_dir + np.arange(n_dir), axis=0)
 
 
 def _ragged(offs: np.ndarray, which: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
