@@ -496,8 +496,10 @@ def _prune(h: np.ndarray, own: np.ndarray, groups: int, outer: bool) -> tuple[np
     raised = big + tol[:, None, None]
     # X_j inside an earlier X_i: a coarse subset of the directions first, then all of them
     cand = np.tril(np.ones((groups, mt, mt), dtype=bool), k=-1)
-    for d in range(0, n_dir, 8):
-        cand &= big[:, :, None, d] <= raised[:, None, :, d]
+    coarse_big = np.ascontiguousarray(big[:, :, ::8].transpose(2, 0, 1))  # (D/8, groups, mt)
+    coarse_raised = coarse_big + tol[None, :, None]
+    for cb, cr in zip(coarse_big, coarse_raised, strict=True):
+        cand &= cb[:, :, None] <= cr[:, None, :]
     g_, j_, i_ = np.nonzero(cand)
     flat_big, flat_raised = big.reshape(-1, n_dir), raised.reshape(-1, n_dir)
     jj, ii = g_ * mt + j_, g_ * mt + i_
@@ -509,8 +511,9 @@ def _prune(h: np.ndarray, own: np.ndarray, groups: int, outer: bool) -> tuple[np
     first = np.nonzero(np.concatenate([[True], jj[1:] != jj[:-1]]))[0]
     dropped = np.zeros(groups * mt, dtype=bool)
     dropped[jj[first[inside(first)]]] = True
-    more = np.nonzero(~dropped[jj])[0]
-    more = more[~np.isin(more, first)]
+    later = np.ones(len(jj), dtype=bool)
+    later[first] = False
+    more = np.nonzero(later & ~dropped[jj])[0]
     dropped[jj[more[inside(more)]]] = True
     kept = top.copy()
     kept[top] = ~dropped[own_s[top] * mt + rank[top]]
