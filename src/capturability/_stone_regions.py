@@ -85,6 +85,22 @@ pair; 0 when there is none, then the two differ by the polygons above only). Whe
 contains every foothold reachable in n_max steps the constraint is void and the regions are the
 unconstrained ones of :mod:`capturability.regions` (exact arcs).
 
+**Computation** (no further approximation; the sets above are formed exactly as described, as
+array operations over all cells and pairs at once). The suffix sets of a level are grown for
+every pair in one step and pruned per cell in one step (support points, needed only for the inner
+polygons, are formed for the kept sets alone); the cell distances of a splitting round are kept
+for the cells it leaves unchanged. A first-step foothold set f is intersected with a polygon of
+H(X) by shapely only when two certified tests on the directions leave it open: f beyond a
+tangent line of H (:math:`\min_{\mathbf x \in f} \mathbf u_j\cdot\mathbf x > h_H(\mathbf u_j)`) is
+disjoint from it; for the inner polygon (the hull of the support points :math:`\mathbf p_j`), f with
+:math:`\max_{\mathbf x \in f} \mathbf u_j\cdot\mathbf x < \mathbf u_j\cdot\mathbf p_{j+1}` on every
+direction lies in none of the triangles :math:`(\mathbf p_j, \mathbf v_j, \mathbf p_{j+1})` between
+it and the tangent-line polygon (every point of such a triangle has
+:math:`\mathbf u_j\cdot\mathbf x \ge \mathbf u_j\cdot\mathbf p_{j+1}`), so inside the hull; for the outer
+polygon :math:`\max_f \mathbf u_j\cdot\mathbf x < h_H(\mathbf u_j)` on every direction. Both tests keep a
+margin of :math:`10^{-9} l_{max}` (an undecided piece goes to shapely), so the pieces, hence the
+regions, are those of the plain construction (checked against it in the tests).
+
 The ∞-step level is not part of the result (``n_values`` = 1 … n_max): no finite recursion
 reaches it. Reaction-mass models: an available lunge is used before the first step (region B,
 Sec. 7.6.1), as in the unconstrained construction (so "every foothold with a plan" means a plan
@@ -134,10 +150,134 @@ def _disk(radius: float, outer: bool, sides: int = SIDES) -> np.ndarray:
     return rad * np.stack([np.cos(ang), np.sin(ang)], axis=1)
 
 
-def _verts(g: BaseGeometry) -> np.ndarray:
-    if isinstance(g, Polygon):
-        return np.asarray(g.exterior.coords)[:-1]
-    return shapely.get_coordinates(g)
+def _verts_all(geoms: np.ndarray) -> list[np.ndarray]:
+    """Vertices of every geometry of an array (one shapely call): a Polygon's exterior without the
+    closing vertex, all coordinates of anything else."""
+    if len(geoms) == 0:
+        return []
+    is_poly = shapely.get_type_id(geoms) == 3
+    rings = np.where(is_poly, shapely.get_exterior_ring(geoms), geoms)
+    xy, idx = shapely.get_coordinates(rings, return_index=True)
+    parts = np.split(xy, np.cumsum(np.bincount(idx, minlength=len(geoms)))[:-1])
+    return [v[:-1] if poly and len(v) else v for v, poly in zip(parts, is_poly, strict=True)]
+
+
+def _pad(vs: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """Vertex lists as one (K, m, 2) array padded with the last vertex (NaN for an empty list), and their lengths."""
+    counts = np.array([len(v) for v in vs], dtype=int)
+    out = np.full((len(vs), max(int(counts.max(initial=0)), 1), 2), np.nan)
+    for k, v in enumerate(vs):
+        if len(v):
+            out[k, : len(v)] = v
+            out[k, len(v):] = v[-1]
+    return out, counts
+
+
+def _dmax(pa: np.ndarray, pb: np.ndarray) -> np.ndarray:
+    """Largest vertex distance of every pair of convex polygons (padded vertex arrays; inf for an empty one)."""
+    if len(pa) == 0 or len(pb) == 0:
+        return np.zeros((len(pa), len(pb)))
+    dx = pa[:, None, :, None, 0] - pb[None, :, None, :, 0]
+    dy = pa[:, None, :, None, 1] - pb[None, :, None, :, 1]
+    d2 = dx * dx + dy * dy
+    return np.nan_to_num(np.sqrt(d2.max(axis=(2, 3))), nan=np.inf)  # sqrt is monotone: the same as max of sqrt
+
+
+def _dmin(ga: np.ndarray, gb: np.ndarray, pa: np.ndarray, pb: np.ndarray, need: np.ndarray, limit: float,
+          known: np.ndarray | None = None, values: np.ndarray | None = None) -> np.ndarray:
+    """Distances of the pairs of polygons where ``need`` (shapely, one call), except where a lower
+    bound (vertex centres and radii of the padded vertex arrays) exceeds ``limit``: there, and where
+    not needed, the lower bound (so that ``dmin <= limit`` is decided exactly wherever needed).
+    Where ``known``, ``values`` (such an answer of an earlier round for the same pair) are taken."""
+
+    def centres(pv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        ok = ~np.isnan(pv[:, 0, 0])
+        q = np.where(ok[:, None, None], pv, 0.0)
+        c = q.mean(axis=1)  # the padding repeats a vertex: inside the polygon
+        r = np.where(ok, np.hypot(q[..., 0] - c[:, None, 0], q[..., 1] - c[:, None, 1]).max(axis=1), np.inf)
+        return c, r
+
+    (ca, ra), (cb, rb) = centres(pa), centres(pb)
+    low = np.hypot(ca[:, None, 0] - cb[None, :, 0], ca[:, None, 1] - cb[None, :, 1]) - ra[:, None] - rb[None]
+    todo = need & (low <= limit)
+    if known is not None and values is not None:
+        low[known] = values[known]
+        todo &= ~known
+    ia, ib = np.nonzero(todo)
+    if len(ia):
+        low[ia, ib] = shapely.distance(ga[ia], gb[ib])
+    return low
+
+
+def _restrict(geoms: np.ndarray, partner: np.ndarray, pv: np.ndarray, counts: np.ndarray, lmax: float) -> np.ndarray:
+    r"""The points of each geometry within l_max of all vertices of its partner cell (index ``partner``
+    into the padded vertices ``pv`` of the cells):
+    :math:`A \cap \bigcap_{\mathbf b \in \mathrm{vert}(B)} D(\mathbf b, l_{max})`, inscribed disk
+    polygons, one vertex of B after the other (all pairs at once); a disk polygon that holds the
+    whole geometry (its vertices within the inradius) leaves it as it is and is skipped."""
+    disk = _disk(lmax, False)
+    g = np.array(geoms, dtype=object)
+    gv = _pad(_verts_all(g))[0]
+    inradius = lmax * math.cos(math.pi / SIDES) * (1.0 - 1e-12)
+    q, cnt = pv[partner], counts[partner]
+    for k in range(q.shape[1]):
+        qk = q[:, k]
+        holds = np.all(np.hypot(gv[..., 0] - qk[:, None, 0], gv[..., 1] - qk[:, None, 1]) < inradius, axis=1)
+        sel = np.nonzero((cnt > k) & ~holds & ~shapely.is_empty(g))[0]
+        if len(sel):
+            g[sel] = shapely.intersection(g[sel], shapely.polygons(disk[None] + qk[sel][:, None]))
+    return g
+
+
+class _Measure:
+    """Vertices, distances and step-disk clipping of a list of cells (one round of :class:`_Cells`).
+
+    With ``prev`` (the measure of the round before) and ``src`` (index of every cell there; -1 for
+    a new cell), the clipping, vertices and polygon distances of the unchanged cells are taken over."""
+
+    d_raw: np.ndarray  # _dmin answers cell/cell (symmetric) and first-step set/cell
+    f_raw: np.ndarray
+
+    def __init__(self, cells: np.ndarray, step_poly: BaseGeometry, lm: float, prev: _Measure | None = None,
+                 src: np.ndarray | None = None) -> None:
+        n = len(cells)
+        if prev is None or src is None:
+            src = np.full(n, -1)
+        old = src >= 0
+        fresh = np.nonzero(~old)[0]
+        self.cells = cells
+        self.first = np.empty(n, dtype=object)
+        self.first[fresh] = shapely.intersection(cells[fresh], step_poly)
+        self.verts: list[np.ndarray] = [np.zeros((0, 2))] * n
+        self.fverts: list[np.ndarray] = [np.zeros((0, 2))] * n
+        for i, v, f in zip(fresh, _verts_all(cells[fresh]), _verts_all(self.first[fresh]), strict=True):
+            self.verts[i], self.fverts[i] = v, f
+        if prev is not None:
+            for i in np.nonzero(old)[0]:
+                j = src[i]
+                self.first[i], self.verts[i], self.fverts[i] = prev.first[j], prev.verts[j], prev.fverts[j]
+        self.pv, self.counts = _pad(self.verts)
+        self.pf, _ = _pad(self.fverts)
+        self.fvalid = ~shapely.is_empty(self.first)
+        self.dmax = _dmax(self.pv, self.pv)
+        self.diam = np.diag(self.dmax).copy()
+        self.fdmax = _dmax(self.pf, self.pv)
+        # the smallest distances matter only where the largest exceed l_max (else: fully reachable)
+        far = self.dmax > lm
+        both = old[:, None] & old[None, :]
+        ks = np.where(old, src, 0)
+        self.d_raw = np.triu(_dmin(cells, cells, self.pv, self.pv, np.triu(far, k=1), lm, both,
+                                   None if prev is None else prev.d_raw[ks[:, None], ks[None, :]]), k=1)
+        self.d_raw = self.d_raw + self.d_raw.T
+        self.dmin = np.where(far, self.d_raw, self.dmax)
+        need = self.fvalid[:, None] & (self.fdmax > lm)
+        self.f_raw = _dmin(self.first, cells, self.pf, self.pv, need, lm, both,
+                           None if prev is None else prev.f_raw[ks[:, None], ks[None, :]])
+        self.fdmin = np.where(need, self.f_raw, self.fdmax)
+        self.fdmin[~self.fvalid] = np.inf
+
+    def mixed(self, lm: float) -> np.ndarray:
+        return ((self.dmin <= lm) & (self.dmax > lm)) | ((self.fdmin <= lm) & (self.fdmax > lm))  # type: ignore[no-any-return]
 
 
 class _Cells:
@@ -147,109 +287,107 @@ class _Cells:
     largest vertex distance), *mixed* when only some are. For a mixed pair the inner
     approximation restricts A to :math:`A \cap \bigcap_{b \in \mathrm{vert}(B)} D(b, l_{max})`
     (the points of A that reach all of B; inscribed disk polygons), the outer one keeps A.
+
+    The pairs are flat arrays in the order (earlier cell, later cell): ``pair_a``, ``pair_b``,
+    ``pair_own`` (A itself; else the mixed pair's set of A, whose vertices are the rows of
+    ``mixed_verts`` in order: restricted, or A's hull for the outer approximation); the first
+    steps likewise ``first_a``, ``first_b``, ``first_geom`` (the cell clipped to the step disk,
+    restricted for the inner approximation of a mixed pair; ``first_full``: not restricted).
+    The distances of a splitting round are kept for the cells it leaves unchanged (:class:`_Measure`).
     """
 
     def __init__(self, stones: list[np.ndarray], lmax: float, reach: np.ndarray, step: np.ndarray, outer: bool) -> None:
         reach_poly = Polygon(reach)
         step_poly = Polygon(step)
-        cells: list[BaseGeometry] = []
-        for s in stones:
-            g = Polygon(s).intersection(reach_poly)
-            if g.area > 0:
-                cells.append(shapely.convex_hull(g))
+        clipped = shapely.intersection(np.array([Polygon(s) for s in stones], dtype=object), reach_poly)
+        cells = shapely.convex_hull(clipped[shapely.area(clipped) > 0]) if len(clipped) else np.empty(0, dtype=object)
         lm = lmax * (1.0 + 1e-12)
         # split the cells of partly reachable pairs (bisection across the longer side), a few rounds
+        meas: _Measure | None = None
+        prev: _Measure | None = None
+        src: np.ndarray | None = None
         for _ in range(SPLIT_ROUNDS):
-            if len(cells) < 2 and not cells:
+            if len(cells) == 0:
                 break
-            arr = np.array(cells, dtype=object)
-            first = shapely.intersection(arr, step_poly)
-            vs = [_verts(g) for g in cells]
-            dmax = _dmax(vs, vs)
-            dmin = shapely.distance(arr[:, None], arr[None, :])
-            fvs = [_verts(g) for g in first]
-            fdmax = _dmax(fvs, vs)
-            fdmin = np.where(shapely.is_empty(first)[:, None], np.inf, shapely.distance(first[:, None], arr[None, :]))
-            mixed = ((dmin <= lm) & (dmax > lm)) | ((fdmin <= lm) & (fdmax > lm))
-            diam = np.array([_diam(v) for v in vs])
-            bad = np.nonzero((mixed.any(axis=0) | mixed.any(axis=1)) & (diam > CELL_MIN * lmax))[0]
+            meas = _Measure(cells, step_poly, lm, prev, src)
+            mixed = meas.mixed(lm)
+            bad = np.nonzero((mixed.any(axis=0) | mixed.any(axis=1)) & (meas.diam > CELL_MIN * lmax))[0]
             if len(bad) == 0 or len(cells) + len(bad) > CELLS_MAX:
                 break
-            bad_set = set(int(b) for b in bad)
-            cells = [part for i, g in enumerate(cells) for part in (_bisect(g) if i in bad_set else [g])]
-        self.cells = np.array(cells, dtype=object)
-        self.first = shapely.intersection(self.cells, step_poly) if cells else np.empty(0, dtype=object)
-        self.verts = [_verts(g) for g in self.cells]
+            cells, src = _bisect(cells, bad)
+            prev, meas = meas, None
         n = len(cells)
-        disk = _disk(lmax, False)
+        self.cells = cells
         self.mixed_size = 0.0
-        self.succ: list[list[tuple[int, np.ndarray]]] = [[] for _ in range(n)]
-        self.first_succ: list[list[tuple[int, BaseGeometry]]] = [[] for _ in range(n)]
+        empty = np.zeros(0, dtype=int)
+        self.pair_a, self.pair_b, self.pair_own, self.mixed_verts = empty, empty, np.zeros(0, dtype=bool), np.zeros((0, 1, 2))
+        self.first_a, self.first_b, self.first_geom = empty, empty, np.empty(0, dtype=object)
+        self.first_full = np.zeros(0, dtype=bool)
         if n == 0:
+            self.first = np.empty(0, dtype=object)
+            self.verts: list[np.ndarray] = []
             return
-        diam = np.array([_diam(v) for v in self.verts])
-        nv = max(len(v) for v in self.verts)
-        pad = np.array([np.vstack([v, np.repeat(v[:1], nv - len(v), 0)]) for v in self.verts])
-        dmax = np.sqrt(((pad[:, None, :, None, :] - pad[None, :, None, :, :]) ** 2).sum(-1)).max(axis=(2, 3))
-        dmin = shapely.distance(self.cells[:, None], self.cells[None, :])
-        fvalid = ~shapely.is_empty(self.first)
-        fdmin = np.where(fvalid[:, None], shapely.distance(self.first[:, None], self.cells[None, :]), np.inf)
-
-        def restrict(g: BaseGeometry, b: int) -> BaseGeometry:
-            for q in self.verts[b]:
-                g = g.intersection(Polygon(disk + q))
-                if g.is_empty:
-                    break
-            return g
-
-        for a in range(n):
-            for b in range(n):
-                if dmax[a, b] <= lm:
-                    self.succ[a].append((b, self.verts[a]))
-                elif dmin[a, b] <= lm:
-                    self.mixed_size = max(self.mixed_size, float(diam[a] + diam[b]))
-                    g = self.cells[a] if outer else restrict(self.cells[a], b)
-                    if not g.is_empty and g.area > 0:
-                        self.succ[a].append((b, _verts(shapely.convex_hull(g))))
-                if fvalid[a] and fdmin[a, b] <= lm:
-                    f = self.first[a]
-                    fmax = float(np.sqrt(((_verts(f)[:, None] - self.verts[b][None]) ** 2).sum(-1)).max())
-                    if fmax > lm:
-                        self.mixed_size = max(self.mixed_size, _diam(_verts(f)) + float(diam[b]))
-                        if not outer:
-                            f = restrict(f, b)
-                    if not f.is_empty and f.area > 0:
-                        self.first_succ[a].append((b, f))
-
-
-def _dmax(va: list[np.ndarray], vb: list[np.ndarray]) -> np.ndarray:
-    """Largest vertex distance of every pair of convex polygons (the largest point distance)."""
-    if not va or not vb:
-        return np.zeros((len(va), len(vb)))
-    na, nb = max(max(len(v) for v in va), 1), max(max(len(v) for v in vb), 1)
-
-    def pad(vs: list[np.ndarray], m: int) -> np.ndarray:
-        return np.array([np.vstack([v, np.repeat(v[:1], m - len(v), 0)]) if len(v) else np.full((m, 2), np.nan) for v in vs])
-
-    pa, pb = pad(va, na), pad(vb, nb)
-    d = np.sqrt(((pa[:, None, :, None, :] - pb[None, :, None, :, :]) ** 2).sum(-1))
-    return np.nan_to_num(d.max(axis=(2, 3)), nan=np.inf)
+        if meas is None:
+            meas = _Measure(cells, step_poly, lm, prev, src)
+        self.first, self.verts = meas.first, meas.verts
+        full = meas.dmax <= lm
+        mixed = ~full & (meas.dmin <= lm)
+        if mixed.any():
+            ia, ib = np.nonzero(mixed)
+            self.mixed_size = float((meas.diam[ia] + meas.diam[ib]).max())
+        pa, pb = np.nonzero(full | mixed)
+        keep = np.ones(len(pa), dtype=bool)
+        own = np.ones(len(pa), dtype=bool)
+        mixed_verts: list[np.ndarray] = []
+        mix = np.nonzero(mixed[pa, pb])[0]
+        if len(mix):
+            g = cells[pa[mix]]
+            if not outer:
+                g = _restrict(g, pb[mix], meas.pv, meas.counts, lmax)
+            ok = ~shapely.is_empty(g) & (shapely.area(g) > 0)
+            keep[mix[~ok]] = False
+            own[mix] = False
+            mixed_verts = _verts_all(shapely.convex_hull(g[ok]))
+        self.pair_a, self.pair_b, self.pair_own = pa[keep], pb[keep], own[keep]
+        self.mixed_verts = _pad(mixed_verts)[0] if mixed_verts else np.zeros((0, 1, 2))
+        # first steps: the cell clipped to the step disk, and a later cell within reach of some of it
+        fa, fb = np.nonzero(meas.fvalid[:, None] & (meas.fdmin <= lm))
+        fg = meas.first[fa]
+        fmix = np.nonzero(meas.fdmax[fa, fb] > lm)[0]
+        full_f = np.ones(len(fa), dtype=bool)
+        if len(fmix):
+            fdiam = np.array([_diam(v) for v in meas.fverts])
+            self.mixed_size = max(self.mixed_size, float((fdiam[fa[fmix]] + meas.diam[fb[fmix]]).max()))
+            if not outer:
+                fg = fg.copy()
+                fg[fmix] = _restrict(fg[fmix], fb[fmix], meas.pv, meas.counts, lmax)
+                full_f[fmix] = False
+        ok = ~shapely.is_empty(fg) & (shapely.area(fg) > 0) if len(fg) else np.zeros(0, dtype=bool)
+        self.first_a, self.first_b, self.first_geom, self.first_full = fa[ok], fb[ok], fg[ok], full_f[ok]
 
 
-def _bisect(g: BaseGeometry) -> list[BaseGeometry]:
-    x0, y0, x1, y1 = g.bounds
-    if x1 - x0 >= y1 - y0:
-        xm = 0.5 * (x0 + x1)
-        halves = [shapely.box(x0 - 1, y0 - 1, xm, y1 + 1), shapely.box(xm, y0 - 1, x1 + 1, y1 + 1)]
-    else:
-        ym = 0.5 * (y0 + y1)
-        halves = [shapely.box(x0 - 1, y0 - 1, x1 + 1, ym), shapely.box(x0 - 1, ym, x1 + 1, y1 + 1)]
-    out = []
-    for hb in halves:
-        part = g.intersection(hb)
-        if part.area > 0:
-            out.append(shapely.convex_hull(part))
-    return out
+def _bisect(cells: np.ndarray, bad: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The cells with those in ``bad`` cut in two across their longer side (halves with area, hulled), in
+    order, and the index of every cell among the old ones (-1: a half)."""
+    x0, y0, x1, y1 = shapely.bounds(cells[bad]).T
+    wide = x1 - x0 >= y1 - y0
+    xm, ym = 0.5 * (x0 + x1), 0.5 * (y0 + y1)
+    lo = shapely.box(x0 - 1, y0 - 1, np.where(wide, xm, x1 + 1), np.where(wide, y1 + 1, ym))
+    hi = shapely.box(np.where(wide, xm, x0 - 1), np.where(wide, y0 - 1, ym), x1 + 1, y1 + 1)
+    halves = shapely.intersection(np.repeat(cells[bad], 2), np.stack([lo, hi], axis=1).ravel())
+    ok = shapely.area(halves) > 0
+    halves[ok] = shapely.convex_hull(halves[ok])
+    parts: list[Any] = []
+    src: list[int] = []
+    at = dict(zip(bad.tolist(), range(len(bad)), strict=True))
+    for i, g in enumerate(cells):
+        k = at.get(i)
+        new = [g] if k is None else [h for h, o in zip(halves[2 * k:2 * k + 2], ok[2 * k:2 * k + 2], strict=True) if o]
+        parts.extend(new)
+        src.extend([i if k is None else -1] * len(new))
+    out = np.empty(len(parts), dtype=object)
+    out[:] = parts
+    return out, np.array(src, dtype=int)
 
 
 def _diam(v: np.ndarray) -> float:
@@ -262,12 +400,15 @@ def _directions(extra: list[np.ndarray]) -> np.ndarray:
     """Unit directions (D, 2) sorted by angle: DIRECTIONS uniform ones, the outward edge normals of the
     polygons in ``extra`` (so that their edges are exact), all with their opposites."""
     ang = [2.0 * math.pi * np.arange(DIRECTIONS) / DIRECTIONS]
-    for v in extra:
-        if len(v) >= 2:
-            e = np.roll(v, -1, axis=0) - v
-            keep = np.hypot(e[:, 0], e[:, 1]) > 0
-            a = np.arctan2(-e[keep, 0], e[keep, 1])  # outward normal of a CCW edge
-            ang += [a, a + math.pi]
+    extra = [v for v in extra if len(v) >= 2]
+    if extra:
+        v = np.concatenate(extra)
+        nxt = np.concatenate([np.roll(np.arange(len(x)), -1) for x in extra]) + np.repeat(
+            np.cumsum([0] + [len(x) for x in extra[:-1]]), [len(x) for x in extra])
+        e = v[nxt] - v
+        keep = np.hypot(e[:, 0], e[:, 1]) > 0
+        a = np.arctan2(-e[keep, 0], e[keep, 1])  # outward normal of a CCW edge
+        ang += [a, a + math.pi]
     a = np.unique(np.round(np.mod(np.concatenate(ang), 2.0 * math.pi), 12))
     return np.stack([np.cos(a), np.sin(a)], axis=1)
 
@@ -288,8 +429,11 @@ class _Support:
         """Support of convex polygons (vertex arrays), all at once (padded with a repeated vertex)."""
         if not verts:
             return _Support(np.zeros((0, len(u))), np.zeros((0, len(u), 2)))
-        m = max(len(v) for v in verts)
-        pad = np.array([np.vstack([v, np.repeat(v[-1:], m - len(v), 0)]) for v in verts])  # (K, m, 2)
+        return _Support.of_padded(_pad(verts)[0], u)
+
+    @staticmethod
+    def of_padded(pad: np.ndarray, u: np.ndarray) -> _Support:
+        """Support of convex polygons given as a (K, m, 2) array padded with a repeated vertex."""
         d = pad @ u.T  # (K, m, D)
         i = np.argmax(d, axis=1)  # (K, D)
         h = np.take_along_axis(d, i[:, None, :], axis=1)[:, 0]
@@ -298,9 +442,6 @@ class _Support:
 
     def __len__(self) -> int:
         return len(self.h)
-
-    def take(self, idx: Any) -> _Support:
-        return _Support(self.h[idx], self.p[idx])
 
     def inner(self) -> np.ndarray:
         """Convex polygons through the support points (inside the sets), shapely."""
@@ -317,38 +458,136 @@ class _Support:
         return shapely.convex_hull(shapely.polygons(np.concatenate([pts, pts[:, :1]], axis=1)))  # type: ignore[no-any-return]
 
 
-def _concat(items: list[_Support]) -> _Support:
-    return _Support(np.concatenate([s.h for s in items]), np.concatenate([s.p for s in items]))
+def _ragged(offs: np.ndarray, which: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Row indices of the groups ``which`` (group g = rows offs[g]:offs[g+1]), concatenated, and their counts."""
+    cnt = offs[which + 1] - offs[which]
+    start = np.repeat(offs[which] - (np.cumsum(cnt) - cnt), cnt)
+    return start + np.arange(int(cnt.sum())), cnt
 
 
-def _prune(x: _Support, outer: bool) -> _Support:
-    """At most PIECES_MAX sets: drop sets whose support function is below another one's on every
-    direction (inside its outer polygon: the inner union stays inner, the outer union outer), then
-    beyond PIECES_MAX drop the smallest (inner) or merge them into the hull of their union (outer)."""
-    if len(x) <= 1:
-        return x
-    order = np.argsort(-x.h.sum(axis=1), kind="stable")
-    x = x.take(order)
-    m = min(len(x), 3 * PIECES_MAX)
-    top = x.h[:m]
-    tol = 1e-12 * (1.0 + float(np.abs(top).max()))
-    below = np.all(top[:, None, :] <= top[None, :, :] + tol, axis=2)  # below[i, j]: X_i inside X_j
-    drop = np.any(np.triu(below.T, k=1), axis=0)  # inside an earlier (larger) set
-    keep = np.nonzero(~drop)[0]
-    rest = np.concatenate([keep[PIECES_MAX - 1:] if outer else keep[:0], np.arange(m, len(x))])
-    keep = keep[:PIECES_MAX - 1] if outer and len(rest) else keep[:PIECES_MAX]
-    kept = x.take(keep)
-    if outer and len(rest):
-        sub = x.take(rest)
-        j = np.argmax(sub.h, axis=0)
-        cols = np.arange(sub.h.shape[1])
-        kept = _concat([kept, _Support(sub.h[j, cols][None], sub.p[j, cols][None])])
-    return kept
+def _prune(h: np.ndarray, own: np.ndarray, groups: int, outer: bool) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:
+    """Per group (the candidate suffix sets of one cell: the rows where ``own == g``, in order), at
+    most PIECES_MAX sets: sorted by the sum of the support function (largest first, stable), drop
+    the sets whose support function is below an earlier one's on every direction (inside its outer
+    polygon: the inner union stays inner, the outer union outer) among the first 3 PIECES_MAX, then
+    beyond PIECES_MAX drop the others (inner) or merge them into the hull of their union (outer:
+    the largest support on every direction).
+
+    Returns the support functions of the kept sets (grouped, in order), their input rows (inner;
+    ``None`` for the outer approximation, which needs no support points) and the group offsets."""
+    n_rows, n_dir = h.shape
+    if n_rows == 0:
+        return h, (None if outer else np.zeros(0, dtype=int)), np.zeros(groups + 1, dtype=int)
+    order = np.lexsort((-h.sum(axis=1), own))
+    own_s = own[order]
+    size = np.bincount(own_s, minlength=groups)
+    offs = np.concatenate([[0], np.cumsum(size)])
+    rank = np.arange(n_rows) - offs[own_s]
+    m = np.minimum(size, 3 * PIECES_MAX)
+    top = rank < m[own_s]
+    mt = int(m.max(initial=0))
+    top_rows = order[top]
+    top_h = h[top_rows]
+    big = np.full((groups, mt, n_dir), -np.inf)
+    big[own_s[top], rank[top]] = top_h
+    absmax = np.zeros((groups, mt))
+    absmax[own_s[top], rank[top]] = np.abs(top_h).max(axis=1)
+    tol = 1e-12 * (1.0 + absmax.max(axis=1))
+    raised = big + tol[:, None, None]
+    # X_j inside an earlier X_i: a coarse subset of the directions first, then all of them
+    cand = np.tril(np.ones((groups, mt, mt), dtype=bool), k=-1)
+    coarse_big = np.ascontiguousarray(big[:, :, ::8].transpose(2, 0, 1))  # (D/8, groups, mt)
+    coarse_raised = coarse_big + tol[None, :, None]
+    for cb, cr in zip(coarse_big, coarse_raised, strict=True):
+        cand &= cb[:, :, None] <= cr[:, None, :]
+    g_, j_, i_ = np.nonzero(cand)
+    flat_big, flat_raised = big.reshape(-1, n_dir), raised.reshape(-1, n_dir)
+    jj, ii = g_ * mt + j_, g_ * mt + i_
+
+    def inside(sel: np.ndarray) -> np.ndarray:
+        return np.all(np.take(flat_big, jj[sel], axis=0) <= np.take(flat_raised, ii[sel], axis=0), axis=1)  # type: ignore[no-any-return]
+
+    # the first candidate of every set (the largest) mostly decides it; the others only for the rest
+    first = np.nonzero(np.concatenate([[True], jj[1:] != jj[:-1]]))[0]
+    dropped = np.zeros(groups * mt, dtype=bool)
+    dropped[jj[first[inside(first)]]] = True
+    later = np.ones(len(jj), dtype=bool)
+    later[first] = False
+    more = np.nonzero(later & ~dropped[jj])[0]
+    dropped[jj[more[inside(more)]]] = True
+    kept = top.copy()
+    kept[top] = ~dropped[own_s[top] * mt + rank[top]]
+    csum = np.concatenate([[0], np.cumsum(kept)])
+    kr = csum[1:] - 1 - csum[offs[:-1]][own_s]  # rank among the kept sets of the group
+    n_kept = csum[offs[1:]] - csum[offs[:-1]]
+    if not outer:
+        final = order[kept & (kr < PIECES_MAX)]
+        return h[final], final, np.concatenate([[0], np.cumsum(np.bincount(own[final], minlength=groups))])
+    has_rest = (n_kept >= PIECES_MAX) | (size > m)
+    final_s = kept & ~(has_rest[own_s] & (kr >= PIECES_MAX - 1))
+    rest = order[has_rest[own_s] & ~final_s & (kept | ~top)]  # grouped (the sort is by group first)
+    final = order[final_s]
+    gr = np.nonzero(has_rest)[0]
+    out_h, out_own = [h[final]], [own[final]]
+    if len(gr):
+        r_cnt = np.bincount(own[rest], minlength=groups)[gr]
+        out_h.append(np.maximum.reduceat(h[rest], np.concatenate([[0], np.cumsum(r_cnt)[:-1]]), axis=0))
+        out_own.append(gr)
+    oo = np.concatenate(out_own)
+    srt = np.argsort(oo, kind="stable")
+    return np.concatenate(out_h)[srt], None, np.concatenate([[0], np.cumsum(np.bincount(oo, minlength=groups))])
 
 
-def _levels(model: GaitModel, calc: State, stones: list[np.ndarray], n_max: int, outer: bool
+def _suffix_sets(cells: _Cells, u: np.ndarray, beta: float, levels: int, outer: bool
+                 ) -> list[tuple[np.ndarray, np.ndarray | None, np.ndarray]]:
+    r"""Suffix target sets per level m = 0 … levels-1: (h, p, offsets), the sets of cell c in rows
+    offsets[c]:offsets[c+1] (cell c followed by at most m more footholds, eq. (22) unrolled):
+    level 0 the cells, level m from level m-1 by :math:`\mathrm{conv}(S \cup ((1-\beta)S \oplus \beta X))`
+    over the pairs (S, X's cell), all cells at once. The support points p (only the inner
+    approximation draws them; ``None`` for the outer one) are formed for the kept sets only."""
+    n_cells, n_dir = len(cells.cells), len(u)
+    base = _Support.of_padded(_pad(cells.verts)[0], u)
+    # the set S of the earlier cell of each pair: the cell itself, or the mixed pair's own polygon
+    pair_h, pair_p = base.h[cells.pair_a], base.p[cells.pair_a]
+    if len(cells.mixed_verts):
+        mixed = _Support.of_padded(cells.mixed_verts, u)
+        pair_h[~cells.pair_own], pair_p[~cells.pair_own] = mixed.h, mixed.p
+    out: list[tuple[np.ndarray, np.ndarray | None, np.ndarray]] = [(base.h, None if outer else base.p,
+                                                                      np.arange(n_cells + 1))]
+    for _m in range(1, levels):
+        h, p, offs = out[-1]
+        rows, cnt = _ragged(offs, cells.pair_b)
+        which = np.repeat(np.arange(len(cells.pair_b)), cnt)  # the (restricted) predecessor of each set
+        cand = np.empty((n_cells + len(rows), n_dir))
+        cand[:n_cells] = base.h  # per cell: its own set first, then the grown ones
+        grown = cand[n_cells:]
+        np.take(h, rows, axis=0, out=grown, mode="clip")  # (rows are valid; "raise" would buffer)
+        grown *= beta
+        sh = np.take(pair_h, which, axis=0)
+        grown += sh * (1.0 - beta)  # (1-β)S ⊕ βX
+        np.maximum(sh, grown, out=grown)  # conv(S ∪ ((1-β)S ⊕ βX))
+        own = np.concatenate([np.arange(n_cells), cells.pair_a[which]])
+        kh, src, koffs = _prune(cand, own, n_cells, outer)
+        kp = None
+        if p is not None and src is not None:
+            is_grown = src >= n_cells
+            g = np.where(is_grown, src - n_cells, 0)
+            w_, r_ = which[g], rows[g]
+            sp = pair_p[w_]
+            shk = pair_h[w_]
+            first_wins = shk >= (1.0 - beta) * shk + beta * h[r_]
+            kp = np.where(is_grown[:, None, None],
+                          np.where(first_wins[..., None], sp, (1.0 - beta) * sp + beta * p[r_]),
+                          base.p[np.where(is_grown, 0, src)])
+        out.append((kh, kp, koffs))
+    return out
+
+
+def _levels(model: GaitModel, calc: State, stones: list[np.ndarray], n_max: int, outer: bool, decide: bool = True
             ) -> tuple[list[BaseGeometry], float, int]:
-    """Region geometries (world frame) for N = 1 … n_max, the mixed size (m) and the number of stones in reach."""
+    """Region geometries (world frame) for N = 1 … n_max, the mixed size (m) and the number of stones in reach.
+
+    ``decide=False`` sends every first-step piece to shapely (no certified tests; the tests compare)."""
     lmax, beta = model.l_max, model.step_ratio
     window = (n_max + 1) * lmax + 2.0 * model.r_max + model.lunge_offset_max * 3.0
     w = model._wedge(calc, window=window)
@@ -367,55 +606,60 @@ def _levels(model: GaitModel, calc: State, stones: list[np.ndarray], n_max: int,
         c_sup = _Support.of([wedge], u)
         c_sup = _Support(c_sup.h + rho, c_sup.p + rho * u[None])
     c_poly = (c_sup.outer(u) if outer else c_sup.inner())[0]
-    # suffix sets L[m][c]: target sets X of cell c followed by at most m more footholds (eq. 22 unrolled)
-    all_base = _Support.of(list(cells.verts), u)
-    base = [all_base.take(slice(c, c + 1)) for c in range(n_cells)]
-    pair_c2 = [np.array([c2 for c2, _v in cells.succ[c]], dtype=int) for c in range(n_cells)]
-    pair_sup = [_Support.of([v for _c2, v in cells.succ[c]], u) for c in range(n_cells)]
-    suffix: list[list[_Support]] = [base]
-    for _m in range(1, n_max - 1):
-        prev = suffix[-1]
-        stack = _concat(prev) if prev else _Support(np.zeros((0, len(u))), np.zeros((0, len(u), 2)))
-        sizes = np.array([len(x) for x in prev], dtype=int)
-        offs = np.concatenate([[0], np.cumsum(sizes)])
-        cur = []
-        for c in range(n_cells):
-            c2s = pair_c2[c]
-            if len(c2s) == 0 or sizes[c2s].sum() == 0:
-                cur.append(base[c])
-                continue
-            counts = sizes[c2s]
-            which = np.repeat(np.arange(len(c2s)), counts)  # the (restricted) predecessor of each set
-            idx = np.concatenate([np.arange(offs[c2], offs[c2 + 1]) for c2 in c2s])
-            sh, sp = pair_sup[c].h[which], pair_sup[c].p[which]
-            xh, xp = stack.h[idx], stack.p[idx]
-            hm = (1.0 - beta) * sh + beta * xh  # (1-β)S ⊕ βX
-            pm = (1.0 - beta) * sp + beta * xp
-            first_wins = sh >= hm  # conv(S ∪ ((1-β)S ⊕ βX))
-            grown = _Support(np.maximum(sh, hm), np.where(first_wins[..., None], sp, pm))
-            cur.append(_prune(_concat([base[c], grown]), outer))
-        suffix.append(cur)
+    # suffix sets: target sets X of cell c followed by at most m more footholds
+    suffix = _suffix_sets(cells, u, beta, max(n_max - 1, 1), outer)
     first = cells.first
-    r1_parts = [shapely.intersection(first[c], c_poly) for c in range(n_cells) if not first[c].is_empty]
-    out = [shapely.union_all(r1_parts) if r1_parts else Polygon()]
+    r1_parts = shapely.intersection(first[~shapely.is_empty(first)], c_poly) if n_cells else []
+    out = [shapely.union_all(r1_parts) if len(r1_parts) else Polygon()]
+    need = np.unique(cells.first_b)
+    slot = np.searchsorted(need, cells.first_b)
+    # support of every first-step foothold set f on the directions: max and min of u . vertex
+    f_pad = _pad(_verts_all(cells.first_geom))[0]
+    f_proj = f_pad @ u.T if len(f_pad) else np.zeros((0, 1, len(u)))
+    f_hi, f_lo = f_proj.max(axis=1), f_proj.min(axis=1)  # (F, D)
+    tol = 1e-9 * lmax
     for n in range(2, n_max + 1):
-        lib = suffix[n - 2]
-        polys: dict[int, np.ndarray] = {}
-        parts = [out[-1]]
-        for c in range(n_cells):
-            for c2, f in cells.first_succ[c]:
-                if len(lib[c2]) == 0:
-                    continue
-                if c2 not in polys:
-                    x = lib[c2]
-                    # H(X) = conv(C ∪ (C ⊕ -βX)/(1-β)): support max(h_C(u), (h_C(u) + β h_X(-u))/(1-β))
-                    hg = (c_sup.h + beta * x.h[:, opp]) / (1.0 - beta)
-                    pg = (c_sup.p - beta * x.p[:, opp]) / (1.0 - beta)
-                    c_wins = c_sup.h >= hg
-                    hx = _Support(np.maximum(c_sup.h, hg), np.where(c_wins[..., None], c_sup.p, pg))
-                    polys[c2] = hx.outer(u) if outer else hx.inner()
-                parts.extend(shapely.intersection(polys[c2], f))
-        out.append(shapely.union_all(parts))
+        h, p, offs = suffix[n - 2]
+        if len(need) == 0:
+            out.append(out[-1])
+            continue
+        rows, cnt = _ragged(offs, need)
+        # H(X) = conv(C ∪ (C ⊕ -βX)/(1-β)): support max(h_C(u), (h_C(u) + β h_X(-u))/(1-β))
+        hg = (c_sup.h + beta * h[rows][:, opp]) / (1.0 - beta)
+        hx = np.maximum(c_sup.h, hg)
+        px = None
+        if p is not None:
+            pg = (c_sup.p - beta * p[rows][:, opp]) / (1.0 - beta)
+            px = np.where((c_sup.h >= hg)[..., None], c_sup.p, pg)
+        # the H(X) of the later cell of every first step (pair k), intersected with that step's foothold set f_k
+        idx, pcnt = _ragged(np.concatenate([[0], np.cumsum(cnt)]), slot)
+        k_of = np.repeat(np.arange(len(slot)), pcnt)
+        # decided without shapely (exactly the same pieces): f_k beyond a tangent line of H is disjoint
+        # from it; f_k inside H's polygon is the piece itself. Inner polygon = hull of the support points
+        # p_j: a point x with u_j.x < u_j.p_(j+1) for all j is in none of the ears (p_j, v_j, p_(j+1))
+        # between it and the tangent-line polygon, so in the hull; outer polygon: u_j.x < h_j for all j.
+        apart = np.any(f_lo[k_of] > hx[idx] + tol, axis=1)
+        bound = hx if px is None else np.einsum("kdi,di->kd", np.roll(px, -1, axis=1), u)
+        within = np.all(f_hi[k_of] < bound[idx] - tol, axis=1)
+        if not decide:
+            apart[:], within[:] = False, False
+        whole = np.zeros(len(slot), dtype=bool)
+        whole[k_of[within]] = True
+        # a first cell wholly covered through an unrestricted foothold set: its other pieces are inside it
+        covered = np.zeros(n_cells, dtype=bool)
+        covered[cells.first_a[whole & cells.first_full]] = True
+        whole &= ~covered[cells.first_a]
+        cell_whole = np.nonzero(covered)[0]
+        todo = ~apart & ~whole[k_of] & ~covered[cells.first_a[k_of]]
+        sets = np.unique(idx[todo])
+        pieces = np.empty(0, dtype=object)
+        if len(sets):
+            sup = _Support(hx[sets], np.zeros((0, len(u), 2)) if px is None else px[sets])
+            polys = np.empty(len(hx), dtype=object)
+            polys[sets] = sup.outer(u) if px is None else sup.inner()
+            pieces = shapely.intersection(polys[idx[todo]], cells.first_geom[k_of[todo]])
+        out.append(shapely.union_all(np.concatenate([np.array([out[-1]], dtype=object), first[cell_whole],
+                                                     cells.first_geom[whole], pieces])))
     world = [shapely.affinity.translate(_polygonal(g), ankle[0], ankle[1]) for g in out]
     return world, cells.mixed_size, n_cells
 
