@@ -137,8 +137,9 @@ def _icp_offset(com: np.ndarray, vel: np.ndarray, ankle: np.ndarray, ic: int, iv
 @_jit
 def _steps_foot(com: np.ndarray, vel: np.ndarray, ankle: np.ndarray, yaw: np.ndarray, tss: np.ndarray,
                 vx: np.ndarray, vy: np.ndarray, ex: np.ndarray, ey: np.ndarray, inv_ee: np.ndarray,
-                p: np.ndarray, table: np.ndarray, out: np.ndarray) -> None:
-    """steps_to_capture of B states with a convex foot; fields of length 1 broadcast.
+                p: np.ndarray, table: np.ndarray, exact: bool, out: np.ndarray) -> None:
+    """steps_to_capture of B states with a convex foot; fields of length 1 broadcast; ``exact`` as
+    in :func:`_steps_point`.
 
     States are handled in chunks: a scalar pass computes the effective ICP in the foot frame and
     sorts out the states that are surely 0-step capturable (inside the inscribed circle) or surely
@@ -155,7 +156,8 @@ def _steps_foot(com: np.ndarray, vel: np.ndarray, ankle: np.ndarray, yaw: np.nda
     r_in2 = r_in * r_in if r_in > 0.0 else -1.0
     c = math.cos(yaw[0])
     s = math.sin(yaw[0])
-    k = math.expm1(omega0 * max(0.0, dt - tss[0]))
+    t_last = tss[0]
+    k = math.expm1(omega0 * max(0.0, dt - t_last))
     ux = np.empty(CHUNK)
     uy = np.empty(CHUNK)
     kk = np.empty(CHUNK)
@@ -177,8 +179,10 @@ def _steps_foot(com: np.ndarray, vel: np.ndarray, ankle: np.ndarray, yaw: np.nda
             if s_yaw:
                 c = math.cos(yaw[i])
                 s = math.sin(yaw[i])
-            if s_tss:
-                k = math.expm1(omega0 * max(0.0, dt - tss[i]))
+            t = tss[i * s_tss]
+            if t != t_last:  # one expm1 per distinct time_since_step in a row (once just after a step)
+                t_last = t
+                k = math.expm1(omega0 * max(0.0, dt - t)) if t < dt else 0.0
             dx, dy = _icp_offset(com, vel, ankle, ic, iv, ia, omega0, rhox, rhoy)
             x = c * dx + s * dy
             y = c * dy - s * dx
@@ -220,29 +224,80 @@ def _steps_foot(com: np.ndarray, vel: np.ndarray, ankle: np.ndarray, yaw: np.nda
             j = far[t]
             kj = kk[j]
             d_a = kj * math.sqrt(d2[t]) if kj > 0.0 else dd[j]
-            out[c0 + j] = _n_from_dist(d_a - radius * (1.0 + kj), p, table)  # clipped at 0 there, after the NaN test
+            dist = d_a - radius * (1.0 + kj)  # clipped at 0 in _n_from_dist, after the NaN test
+            out[c0 + j] = _n_from_dist(dist, p, table) if exact else _decided(dist, p)
+
+
+@_jit
+def _decided(dist: float, p: np.ndarray) -> int:
+    """As :func:`_n_from_dist`, but 1 for every finite N (``is_capturable(state, inf)``)."""
+    gap = dist - p[P_LMAX] - p[P_DINF]
+    if not gap <= p[P_TOL]:
+        return NOT_CAPTURABLE
+    return INFINITE_STEPS if gap >= -p[P_TOL] else 1
+
+
+#: code of a state whose N is still to be computed (inside :func:`_steps_point`)
+PENDING = -2
 
 
 @_jit
 def _steps_point(com: np.ndarray, vel: np.ndarray, ankle: np.ndarray, tss: np.ndarray,
-                 p: np.ndarray, table: np.ndarray, out: np.ndarray) -> None:
-    """steps_to_capture of B states with a point foot; fields of length 1 broadcast."""
+                 p: np.ndarray, table: np.ndarray, exact: bool, out: np.ndarray) -> None:
+    """steps_to_capture of B states with a point foot; fields of length 1 broadcast.
+
+    ``exact=False`` (``is_capturable(state, inf)``) stops at the decision: a state capturable in
+    some finite N gets 1 instead of its N (no logarithm).
+
+    In chunks of :data:`CHUNK` states, with no branch in the per-state passes but the last:
+    |effective ICP - ankle| (a loop that compiles to SIMD code); k of each state (one expm1 per
+    distinct time_since_step in a row: once for states just after a step); the decision
+    (0-step capturable, not capturable, only with infinitely many steps, or pending) and the
+    list of the pending states; their N by the reference's formula (:func:`_n_from_dist`).
+    Branching per state on the outcome costed a mispredicted branch (the pipeline's work) on
+    every other state, more than the arithmetic.
+    """
     B = out.shape[0]
     s_com, s_vel, s_ank, s_tss = _strides(com, vel, ankle, tss)
     omega0, dt, tol, radius, rhox, rhoy = p[P_OMEGA], p[P_DT], p[P_TOL], p[P_RADIUS], p[P_RHOX], p[P_RHOY]
-    k = math.expm1(omega0 * max(0.0, dt - tss[0]))
-    for i in range(B):
-        ic = i * s_com
-        iv = i * s_vel
-        ia = i * s_ank
-        if s_tss:
-            k = math.expm1(omega0 * max(0.0, dt - tss[i]))
-        dx, dy = _icp_offset(com, vel, ankle, ic, iv, ia, omega0, rhox, rhoy)
-        d = math.sqrt(dx * dx + dy * dy)
-        if d <= radius + tol:
-            out[i] = 0
-            continue
-        out[i] = _n_from_dist((1.0 + k) * d - radius * (1.0 + k), p, table)
+    l_max, d_inf = p[P_LMAX], p[P_DINF]
+    dd = np.empty(CHUNK)
+    kk = np.empty(CHUNK)
+    pending = np.empty(CHUNK, dtype=np.int64)
+    t_last = tss[0]
+    k_last = math.expm1(omega0 * max(0.0, dt - t_last))
+    for c0 in range(0, B, CHUNK):
+        m = min(B, c0 + CHUNK) - c0
+        for j in range(m):
+            i = c0 + j
+            dx, dy = _icp_offset(com, vel, ankle, i * s_com, i * s_vel, i * s_ank, omega0, rhox, rhoy)
+            dd[j] = math.sqrt(dx * dx + dy * dy)
+        for j in range(m):
+            t = tss[(c0 + j) * s_tss]
+            if t != t_last:
+                t_last = t
+                k_last = math.expm1(omega0 * max(0.0, dt - t)) if t < dt else 0.0
+            kk[j] = k_last
+        n_pending = 0
+        for j in range(m):
+            d = dd[j]
+            k = kk[j]
+            gap = (1.0 + k) * d - radius * (1.0 + k) - l_max - d_inf
+            code = PENDING
+            code = INFINITE_STEPS if gap >= -tol else code
+            code = NOT_CAPTURABLE if not gap <= tol else code  # also NaN or inf (an overflow): not capturable
+            code = 0 if d <= radius + tol else code
+            out[c0 + j] = code
+            pending[n_pending] = j
+            n_pending += np.int64(code == PENDING)
+        if exact:
+            for t_ in range(n_pending):
+                j = pending[t_]
+                k = kk[j]
+                out[c0 + j] = _n_from_dist((1.0 + k) * dd[j] - radius * (1.0 + k), p, table)
+        else:
+            for t_ in range(n_pending):
+                out[c0 + pending[t_]] = 1
 
 
 # -- model-only quantities, computed once per model ------------------------------------------
@@ -404,48 +459,42 @@ def lunge_shift(model: GaitModel, state: State) -> tuple[float, np.ndarray]:
     return radius, rho
 
 
-def steps_flat(model: GaitModel, state: State) -> np.ndarray:
-    """Flattened int64 steps_to_capture of ``state`` (validated by ``model.check_state``)."""
+def steps_flat(model: GaitModel, state: State, exact: bool = True) -> np.ndarray:
+    """Flattened int64 steps_to_capture of ``state`` (validated by ``model.check_state``).
+
+    ``exact=False``: 1 in place of every finite N >= 1 (enough for ``is_capturable(state, inf)``).
+    """
     model.check_state(state)
-    data = model_data(model)
     radius, rho = lunge_shift(model, state)
     shape = state.shape
-    n = math.prod(shape)
-    p = data.params.copy()
-    p[P_RADIUS] = radius
-    p[P_RHOX] = rho[0]
-    p[P_RHOY] = rho[1]
-    com = _field(state.com, shape, 1)
-    vel = _field(state.com_velocity, shape, 1)
-    ankle = _field(state.ankle, shape, 1)
-    tss = _field(np.asarray(state.time_since_step), shape, 0)
-    out = np.empty(n, dtype=np.int64)
-    if data.foot is None:
-        _steps_point(com, vel, ankle, tss, p, data.table, out)
-    else:
-        yaw = _field(np.asarray(state.foot_yaw), shape, 0)
-        _steps_foot(com, vel, ankle, yaw, tss, *data.foot, p, data.table, out)
-    return out
+    return _run(model, _field(state.com, shape, 1), _field(state.com_velocity, shape, 1), _field(state.ankle, shape, 1),
+                _field(np.asarray(state.foot_yaw), shape, 0), _field(np.asarray(state.time_since_step), shape, 0),
+                radius, rho, math.prod(shape), exact)
 
 
 def arrays_steps(model: GaitModel, com: np.ndarray, vel: np.ndarray, ankle: np.ndarray, yaw: np.ndarray,
-                 tss: np.ndarray, radius: float, rho: np.ndarray) -> np.ndarray:
-    """steps_to_capture for flat, already validated arrays (the batch command's inner loop)."""
+                 tss: np.ndarray, radius: float, rho: np.ndarray, exact: bool = True) -> np.ndarray:
+    """steps_to_capture for flat, already validated arrays ((B, 2) or (1, 2), (B,) or (1,))."""
+    def c(a: np.ndarray) -> np.ndarray:
+        return _ro(np.ascontiguousarray(a, dtype=np.float64))
+
+    n = max(len(com), len(vel), len(ankle), len(yaw), len(tss))
+    return _run(model, c(com), c(vel), c(ankle), c(yaw), c(tss), radius, rho, n, exact)
+
+
+def _run(model: GaitModel, com: np.ndarray, vel: np.ndarray, ankle: np.ndarray, yaw: np.ndarray, tss: np.ndarray,
+         radius: float, rho: np.ndarray, n: int, exact: bool) -> np.ndarray:
+    """The kernel of ``model`` on contiguous read-only float64 fields; a new (n,) int64 result."""
     data = model_data(model)
     p = data.params.copy()
     p[P_RADIUS] = radius
     p[P_RHOX] = rho[0]
     p[P_RHOY] = rho[1]
-    out = np.empty(max(len(com), len(vel), len(ankle), len(yaw), len(tss)), dtype=np.int64)
-    def c(a: np.ndarray, dtype: Any) -> np.ndarray:
-        return _ro(np.ascontiguousarray(a, dtype=dtype))
-
+    out = np.empty(n, dtype=np.int64)
     if data.foot is None:
-        _steps_point(c(com, dtype=np.float64), c(vel, dtype=np.float64), c(ankle, dtype=np.float64),
-                     c(tss, dtype=np.float64), p, data.table, out)
+        _steps_point(com, vel, ankle, tss, p, data.table, exact, out)
     else:
-        _steps_foot(c(com, dtype=np.float64), c(vel, dtype=np.float64), c(ankle, dtype=np.float64),
-                    c(yaw, dtype=np.float64), c(tss, dtype=np.float64), *data.foot, p, data.table, out)
+        _steps_foot(com, vel, ankle, yaw, tss, *data.foot, p, data.table, exact, out)
     return out
 
 

@@ -525,8 +525,11 @@ class GaitModel:
         vel[far] = 0.0
         return state.replace(com=com.reshape(state.shape + (2,)), com_velocity=vel.reshape(state.shape + (2,)))
 
-    def _steps_flat(self, state: State) -> np.ndarray:
+    def _steps_flat(self, state: State, exact: bool = True) -> np.ndarray:
         """Flattened int64 array of :meth:`steps_to_capture` results (-1 / INFINITE_STEPS coded).
+
+        ``exact=False`` allows 1 in place of any finite N >= 1 (the compiled path then skips N's
+        logarithm; enough for ``is_capturable(state, inf)``).
 
         States whose ICP is farther from the ankle than :meth:`_far_bound` are not capturable
         (however large: a 1e300 m/s push simply falls); the others are decided by the exact
@@ -538,7 +541,7 @@ class GaitModel:
         if fast is not None:
             # the compiled kernel forms com - ankle first (translation-safe) and takes an overflow (inf, NaN)
             # as not capturable, as the screen below would: no screen needed (it cost 3x the kernel)
-            return fast.steps_flat(self, state)  # type: ignore[no-any-return]
+            return fast.steps_flat(self, state, exact)  # type: ignore[no-any-return]
         b, rel, s, far = self._far_screen(state)
         with np.errstate(over="ignore", invalid="ignore"):
             vel = np.abs(b["com_velocity"] / self.omega0)
@@ -589,7 +592,7 @@ class GaitModel:
         if not n >= 0 or (not math.isinf(n) and not float(n).is_integer()):
             raise InvalidParameterError("n", f"n must be a non-negative integer or math.inf (got {n!r})")
         # decided from steps_to_capture, so that the two always agree (also within round-off of a threshold)
-        steps = self._steps_flat(state)
+        steps = self._steps_flat(state, exact=not math.isinf(n))
         if math.isinf(n):
             res = steps != NOT_CAPTURABLE
         else:
