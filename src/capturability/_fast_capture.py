@@ -289,7 +289,7 @@ def _steps_point(com: np.ndarray, vel: np.ndarray, ankle: np.ndarray, tss: np.nd
             code = 0 if d <= radius + tol else code
             out[c0 + j] = code
             pending[n_pending] = j
-            n_pending += np.int64(code == PENDING)
+            n_pending += int(code == PENDING)
         if exact:
             for t_ in range(n_pending):
                 j = pending[t_]
