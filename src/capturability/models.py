@@ -638,8 +638,43 @@ def _foot_param(foot: Any) -> Foot:
         raise type(exc)("foot", f"foot: {exc}") from exc
 
 
+class _ConvexFoot(GaitModel):
+    """The finite convex foot of :class:`LIPMFiniteFoot` and :class:`LIPMReactionMass` (Sec. 6.2):
+    the ``foot`` parameter's validation and the quantities the foot gives the model."""
+
+    foot: Foot
+
+    def _set_foot(self) -> None:
+        object.__setattr__(self, "foot", _foot_param(self.foot))
+
+    @property
+    def r_max(self) -> float:
+        """:math:`r_{max}` (m), the largest ankle-to-foot-edge distance of ``foot`` (Sec. 6.5.2)."""
+        return self.foot.r_max
+
+    @property
+    def foot_or_none(self) -> Foot:
+        """The stance foot polygon (:class:`Foot`, m, foot frame)."""
+        return self.foot
+
+
+class _OptionalMass(GaitModel):
+    """The optional body mass of the models without reaction mass (only used to convert impulses)."""
+
+    mass: float | None
+
+    def _check_mass(self) -> None:
+        if self.mass is not None:
+            object.__setattr__(self, "mass", v.scalar("mass", self.mass, unit="kg", positive=True))
+
+    @property
+    def mass_value(self) -> float:
+        """Body mass (kg) used to convert impulses (N s) to velocity changes; 1 when no mass is set."""
+        return 1.0 if self.mass is None else float(self.mass)
+
+
 @dataclass(frozen=True)
-class LIPMPointFoot(GaitModel):
+class LIPMPointFoot(_OptionalMass, GaitModel):
     """3D-LIPM with point foot (Sec. 5): stepping is the only balance mechanism.
 
     Examples
@@ -657,14 +692,8 @@ class LIPMPointFoot(GaitModel):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        if self.mass is not None:
-            object.__setattr__(self, "mass", v.scalar("mass", self.mass, unit="kg", positive=True))
+        self._check_mass()
         self._check_range()
-
-    @property
-    def mass_value(self) -> float:
-        """Body mass (kg) used to convert impulses; 1 when ``mass`` is ``None``."""
-        return 1.0 if self.mass is None else float(self.mass)
 
     def dimensionless(self) -> LIPMPointFoot:
         """The same model in the paper's dimensionless units (Sec. 5.3, 6.3, 7.3): z0 = g = 1 (m = 1).
@@ -682,7 +711,7 @@ class LIPMPointFoot(GaitModel):
 
 
 @dataclass(frozen=True)
-class LIPMFiniteFoot(GaitModel):
+class LIPMFiniteFoot(_ConvexFoot, _OptionalMass, GaitModel):
     """3D-LIPM with a finite convex foot (Sec. 6): the CoP may be anywhere in the foot.
 
     Parameters
@@ -701,25 +730,9 @@ class LIPMFiniteFoot(GaitModel):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        object.__setattr__(self, "foot", _foot_param(self.foot))
-        if self.mass is not None:
-            object.__setattr__(self, "mass", v.scalar("mass", self.mass, unit="kg", positive=True))
+        self._set_foot()
+        self._check_mass()
         self._check_range()
-
-    @property
-    def r_max(self) -> float:
-        """:math:`r_{max}` (m), the largest ankle-to-foot-edge distance of ``foot`` (Sec. 6.5.2)."""
-        return self.foot.r_max
-
-    @property
-    def foot_or_none(self) -> Foot:
-        """The stance foot polygon (:class:`Foot`, m, foot frame)."""
-        return self.foot
-
-    @property
-    def mass_value(self) -> float:
-        """Body mass (kg) used to convert impulses (N s) to velocity changes; 1 when no mass is set."""
-        return 1.0 if self.mass is None else float(self.mass)
 
     def point_foot(self) -> LIPMPointFoot:
         """The 3D-LIPM with point foot (Sec. 5) with the same z0 (m), l_max (m), dt_step (s), g (m/s²) and mass (kg)."""
@@ -850,7 +863,7 @@ class LIPMReactionMassPointFoot(_ReactionMassMixin):
 
 
 @dataclass(frozen=True)
-class LIPMReactionMass(_ReactionMassMixin):
+class LIPMReactionMass(_ConvexFoot, _ReactionMassMixin):
     """3D-LIPM with finite foot and reaction mass (Sec. 7).
 
     Parameters
@@ -876,18 +889,8 @@ class LIPMReactionMass(_ReactionMassMixin):
 
     def __post_init__(self) -> None:
         GaitModel.__post_init__(self)
-        object.__setattr__(self, "foot", _foot_param(self.foot))
+        self._set_foot()
         self._check_rm()
-
-    @property
-    def r_max(self) -> float:
-        """:math:`r_{max}` (m), the largest ankle-to-foot-edge distance of ``foot`` (Sec. 6.5.2)."""
-        return self.foot.r_max
-
-    @property
-    def foot_or_none(self) -> Foot:
-        """The stance foot polygon (:class:`Foot`, m, foot frame)."""
-        return self.foot
 
     def without_reaction_mass(self) -> LIPMFiniteFoot:
         """The same model without the reaction mass (no lunge), same foot (m), z0 (m), l_max (m), dt_step (s), g (m/s²), mass (kg)."""
