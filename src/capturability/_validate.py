@@ -105,11 +105,23 @@ def array(name: str, value: Any, *, last: int | None = None, unit: str = "",
         raise ShapeError(name, f"{name} must have shape (..., {last}) (got shape {arr.shape})")
     if arr.ndim < ndim_min:
         raise ShapeError(name, f"{name} must have at least {ndim_min} dimensions (got shape {arr.shape})")
-    if not np.all(np.isfinite(arr)):
+    if not all_finite(arr):
         raise NonFiniteError(name, f"{name} must be finite everywhere (got NaN or inf{' in ' + unit if unit else ''})")
-    if nonnegative and np.any(arr < 0):
+    if nonnegative and arr.size and not arr.min() >= 0:
         raise InvalidParameterError(name, f"{name} must be >= 0 (got min {arr.min()}{' ' + unit if unit else ''})")
     return arr
+
+
+def all_finite(arr: FloatArray) -> bool:
+    """Whether every entry of a float array is finite.
+
+    A sum is finite only if every term is (NaN and inf propagate), and it needs no temporary
+    array (the check of a 10^6-state batch costs a fraction of the kernel that follows); only
+    when the sum overflows (finite entries of some 1e305) is each entry tested.
+    """
+    with np.errstate(over="ignore", invalid="ignore"):
+        total = float(np.add.reduce(arr, axis=None))
+    return math.isfinite(total) or bool(np.all(np.isfinite(arr)))
 
 
 def broadcast(**arrays: tuple[FloatArray, int]) -> tuple[tuple[int, ...], dict[str, FloatArray]]:
