@@ -2,8 +2,10 @@
 
 For each model and state kind, prints the compiled path's states/s at 10^6 and 10^7 states
 (one call on a prebuilt :class:`capturability.State`), the ratio to the numpy reference path
-(timed on the first 10^5 of the same states) and the ratio to a memory-bound baseline in the
-same process: ``np.hypot`` over the velocity columns of the same arrays. Batch timings are
+(timed on the first 10^5 of the same states), the ratio to a memory-bound baseline in the
+same process (``np.hypot`` over the velocity columns of the same arrays), ``is_capturable``
+(N = inf) and end to end: the :class:`~capturability.State` built (validated, copied) from the
+raw arrays plus ``steps_to_capture``. Batch timings are
 CPU seconds of this process (``time.process_time``, best of ``--repeat``), so that other jobs on
 a shared machine count less; still, read the ratios and the load average in the header.
 Single-state medians are wall-clock times.
@@ -66,7 +68,7 @@ def main() -> None:
     load = os.getloadavg()
     print(f"load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}; one thread; best of {args.repeat}")
     print(f"{'model':30s} {'state kind':18s} {'states':>9s} {'compiled':>10s} {'numpy':>9s} {'x numpy':>8s} "
-          f"{'hypot':>9s} {'/hypot':>7s} {'is_capt.':>9s}   (M states/s)")
+          f"{'hypot':>9s} {'/hypot':>7s} {'is_capt.':>9s} {'/hypot':>7s} {'end2end':>8s}   (M states/s)")
     for size in args.sizes:
         for label, model in models:
             kinds = ["just_stepped", "mid_swing"] + (["lunge_available", "lunge_in_progress"] if model.has_reaction_mass else [])
@@ -77,6 +79,9 @@ def main() -> None:
                 t_cap = best(lambda m=model, st=s: m.is_capturable(st), args.repeat)
                 vel = s.com_velocity
                 t_hyp = best(lambda v=vel: np.hypot(v[:, 0], v[:, 1]), args.repeat)
+                raw = {k: np.array(getattr(s, k)) for k in ("com", "com_velocity", "ankle", "foot_yaw", "time_since_step")}
+                t_e2e = best(lambda m=model, st=s, r=raw: m.steps_to_capture(cap.State(**r, lunge=st.lunge, time=st.time)), args.repeat)
+                del raw
                 sub = s[: args.numpy_states]
                 os.environ["CAPTURABILITY_NO_NUMBA"] = "1"
                 try:
@@ -87,7 +92,8 @@ def main() -> None:
                 assert np.array_equal(ref, model.steps_to_capture(sub)), "compiled and numpy paths differ"
                 r_fast, r_np, r_hyp, r_cap = size / t_fast, len(ref) / t_np, size / t_hyp, size / t_cap
                 print(f"{label:30s} {kind:18s} {size:9.0e} {r_fast / 1e6:10.2f} {r_np / 1e6:9.3f} {r_fast / r_np:8.0f} "
-                      f"{r_hyp / 1e6:9.1f} {r_fast / r_hyp:7.2f} {r_cap / 1e6:9.2f}")
+                      f"{r_hyp / 1e6:9.1f} {r_fast / r_hyp:7.2f} {r_cap / 1e6:9.2f} {r_cap / r_hyp:7.2f} "
+                      f"{size / t_e2e / 1e6:8.2f}", flush=True)
                 del s
     # single-state latency (a controller's query per tick)
     print()
@@ -99,6 +105,8 @@ def main() -> None:
             model.steps_to_capture(s1)
             per.append(time.perf_counter() - t)
         print(f"single state, {label:30s} steps_to_capture median {statistics.median(per) * 1e6:7.1f} us")
+    load = os.getloadavg()
+    print(f"load average at the end {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}")
 
 
 if __name__ == "__main__":

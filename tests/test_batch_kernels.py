@@ -218,3 +218,25 @@ def test_negative_time_and_bad_shapes_are_typed_errors() -> None:
         cap.State(com=np.zeros((3, 2)), com_velocity=np.zeros((4, 2)))
     # -0.0 is a valid time since the step
     assert cap.State(com=(0, 0), com_velocity=(0, 0), time_since_step=-0.0).time_since_step == 0.0
+
+
+def test_cos_sin_of_the_foot_kernel_agree_with_the_c_library() -> None:
+    """The kernel's own cos/sin (Cody-Waite reduction, Taylor series) within 2 units in the last place."""
+    rng = np.random.default_rng(2)
+    a = np.concatenate([rng.uniform(-4, 4, 3000), rng.uniform(-_fast_capture.YAW_REDUCED_MAX, _fast_capture.YAW_REDUCED_MAX, 3000),
+                        np.arange(-40, 41) * math.pi / 4, [0.0, -0.0, 1e-300, math.pi / 4 * (1 + 1e-16), _fast_capture.YAW_REDUCED_MAX]])
+    got = np.array([_fast_capture._cos_sin(x) for x in a])
+    assert np.max(np.abs(got[:, 0] - np.cos(a))) <= 2.3e-16
+    assert np.max(np.abs(got[:, 1] - np.sin(a))) <= 2.3e-16
+
+
+@pytest.mark.parametrize("scale", [1.0, 1e3, 1e6, 1e15])
+def test_large_yaws_equal_numpy(scale: float) -> None:
+    """Yaws beyond YAW_REDUCED_MAX take the library's cos/sin; any yaw gives the reference's answer."""
+    rng = np.random.default_rng(int(scale) % 1000)
+    model = ANTHRO
+    n = CHUNK + 50
+    state = random_state(model, n, np.zeros(n), cap.Lunge.available(), rng).replace(foot_yaw=rng.uniform(-scale, scale, n))
+    fast, ref, fast_cap, ref_cap = both(model, state)
+    np.testing.assert_array_equal(fast, ref)
+    np.testing.assert_array_equal(fast_cap, ref_cap)

@@ -117,6 +117,8 @@ def _n_from_dist(dist: float, p: np.ndarray, table: np.ndarray) -> int:
 
 
 CHUNK = 256
+#: code of a state whose N is still to be computed (inside the kernels)
+PENDING = -2
 
 
 @_jit
@@ -134,6 +136,67 @@ def _icp_offset(com: np.ndarray, vel: np.ndarray, ankle: np.ndarray, ic: int, iv
             (com[ic, 1] - ankle[ia, 1]) + vel[iv, 1] / omega0 - rhoy)
 
 
+# -- cos and sin of many yaws in a loop that compiles to SIMD code ---------------------------------
+def _split_half_pi() -> tuple[float, float, float]:
+    """pi/2 as P1 + P2 + P3 with P1, P2 of 33 significant bits (so that n * P1, n * P2 are exact for
+    |n| < 2^20) and P3 the rounded rest (Cody & Waite's argument reduction)."""
+    from decimal import Decimal, getcontext
+
+    getcontext().prec = 60
+    half_pi = Decimal("1.57079632679489661923132169163975144209858469968755291048747")
+    parts = []
+    rest = half_pi
+    for _ in range(2):
+        mant, exp = math.frexp(float(rest))
+        part = math.ldexp(math.floor(math.ldexp(mant, 33)), exp - 33)  # the leading 33 bits of rest
+        parts.append(part)
+        rest -= Decimal(part)
+    return parts[0], parts[1], float(rest)
+
+
+_P1, _P2, _P3 = _split_half_pi()
+#: largest |yaw| (rad) reduced by :func:`_cos_sin` (beyond, math.cos / math.sin)
+YAW_REDUCED_MAX = 1e5
+
+
+@_jit
+def _cos_sin(a: float) -> tuple[float, float]:
+    """cos(a), sin(a) for |a| <= :data:`YAW_REDUCED_MAX`, without a branch or a library call.
+
+    a = n pi/2 + r with |r| <= pi/4 (Cody-Waite reduction, exact for this range up to the rounding of
+    r); Taylor series of degree 17 (sin) and 18 (cos) on [-pi/4, pi/4], whose truncation errors
+    (pi/4)^19/19! and (pi/4)^20/20! are below 1e-18; then the quadrant n mod 4. Agrees with the C
+    library to a few units in the last place (the tests check 4e-16).
+    """
+    n = math.floor(a * 0.6366197723675814 + 0.5)  # 2/pi
+    r = ((a - n * _P1) - n * _P2) - n * _P3
+    r2 = r * r
+    # 1/k! as literals: the loop vectorizer sees constants
+    ps = 7.647163731819816e-13 - r2 * 2.8114572543455206e-15
+    ps = 1.6059043836821613e-10 - r2 * ps
+    ps = 2.505210838544172e-08 - r2 * ps
+    ps = 2.7557319223985893e-06 - r2 * ps
+    ps = 0.0001984126984126984 - r2 * ps
+    ps = 0.008333333333333333 - r2 * ps
+    ps = 0.16666666666666666 - r2 * ps
+    sn = r - r * r2 * ps
+    pc = 4.779477332387385e-14 - r2 * 1.5619206968586225e-16
+    pc = 1.1470745597729725e-11 - r2 * pc
+    pc = 2.08767569878681e-09 - r2 * pc
+    pc = 2.755731922398589e-07 - r2 * pc
+    pc = 2.48015873015873e-05 - r2 * pc
+    pc = 0.001388888888888889 - r2 * pc
+    pc = 0.041666666666666664 - r2 * pc
+    cs = 1.0 - (0.5 * r2 - r2 * r2 * pc)
+    q = int(n) & 3  # cos, sin of a: (cs, sn), (-sn, cs), (-cs, -sn), (sn, -cs) for q = 0, 1, 2, 3
+    swap = (q & 1) == 1
+    sign_c = 1.0 - 2.0 * float(((q + 1) >> 1) & 1)
+    sign_s = 1.0 - 2.0 * float(q >> 1)
+    c = sign_c * (sn if swap else cs)
+    s = sign_s * (cs if swap else sn)
+    return c, s
+
+
 @_jit
 def _steps_foot(com: np.ndarray, vel: np.ndarray, ankle: np.ndarray, yaw: np.ndarray, tss: np.ndarray,
                 vx: np.ndarray, vy: np.ndarray, ex: np.ndarray, ey: np.ndarray, inv_ee: np.ndarray,
@@ -141,78 +204,88 @@ def _steps_foot(com: np.ndarray, vel: np.ndarray, ankle: np.ndarray, yaw: np.nda
     """steps_to_capture of B states with a convex foot; fields of length 1 broadcast; ``exact`` as
     in :func:`_steps_point`.
 
-    States are handled in chunks: a scalar pass computes the effective ICP in the foot frame and
-    sorts out the states that are surely 0-step capturable (inside the inscribed circle) or surely
-    not (outside the circle of radius r_max + lunge radius); the foot distances of the others
-    (0-step test) and the distances to region A are then computed by :func:`_dist2_many`.
+    States are handled in chunks, in passes as in :func:`_steps_point`: the effective ICP in the
+    foot frame (cos and sin of the yaws by :func:`_cos_sin`, SIMD code); k; the sorting (surely
+    0-step capturable: inside the inscribed circle; surely not: outside the circle of radius
+    r_max + lunge radius; near the foot: the others) into lists by index arithmetic; the foot
+    distances of the near states (0-step test) and the distances to region A by
+    :func:`_dist2_many`; the decision; N of the pending states.
     """
     B = out.shape[0]
     s_com, s_vel, s_ank, s_tss = _strides(com, vel, ankle, tss)
     omega0, dt, tol, radius, rhox, rhoy = p[P_OMEGA], p[P_DT], p[P_TOL], p[P_RADIUS], p[P_RHOX], p[P_RHOY]
+    l_max, d_inf = p[P_LMAX], p[P_DINF]
     s_yaw = 1 if yaw.shape[0] > 1 else 0
     r_out = p[P_RMAX] + radius + tol
     r_out2 = r_out * r_out * (1.0 + 1e-9)
     r_in = p[P_RIN] - 1e-9 * p[P_RMAX]
     r_in2 = r_in * r_in if r_in > 0.0 else -1.0
-    c = math.cos(yaw[0])
-    s = math.sin(yaw[0])
+    cb = np.full(CHUNK, math.cos(yaw[0]))
+    sb = np.full(CHUNK, math.sin(yaw[0]))
     t_last = tss[0]
     k = math.expm1(omega0 * max(0.0, dt - t_last))
     ux = np.empty(CHUNK)
     uy = np.empty(CHUNK)
+    uu = np.empty(CHUNK)
     kk = np.empty(CHUNK)
     dd = np.empty(CHUNK)  # |xi - ankle| for k = 0
     near = np.empty(CHUNK, dtype=np.int64)
     far = np.empty(CHUNK, dtype=np.int64)
+    pending = np.empty(CHUNK, dtype=np.int64)
     px = np.empty(CHUNK)
     py = np.empty(CHUNK)
     d2 = np.empty(CHUNK)
     cmin = np.empty(CHUNK)
+    dist_far = np.empty(CHUNK)
     for c0 in range(0, B, CHUNK):
-        c1 = min(B, c0 + CHUNK)
-        n_near = 0
-        n_far = 0
-        for i in range(c0, c1):
-            ic = i * s_com
-            iv = i * s_vel
-            ia = i * s_ank
-            if s_yaw:
-                c = math.cos(yaw[i])
-                s = math.sin(yaw[i])
-            t = tss[i * s_tss]
+        m = min(B, c0 + CHUNK) - c0
+        if s_yaw:
+            big = 0
+            for j in range(m):
+                a = yaw[c0 + j]
+                cb[j], sb[j] = _cos_sin(a)
+                big += int(abs(a) > YAW_REDUCED_MAX)
+            if big:
+                for j in range(m):
+                    a = yaw[c0 + j]
+                    if abs(a) > YAW_REDUCED_MAX:
+                        cb[j] = math.cos(a)
+                        sb[j] = math.sin(a)
+        for j in range(m):
+            i = c0 + j
+            dx, dy = _icp_offset(com, vel, ankle, i * s_com, i * s_vel, i * s_ank, omega0, rhox, rhoy)
+            c = cb[j]
+            s = sb[j]
+            x = c * dx + s * dy
+            y = c * dy - s * dx
+            ux[j] = x
+            uy[j] = y
+            uu[j] = x * x + y * y
+            dd[j] = math.sqrt(dx * dx + dy * dy)
+        for j in range(m):
+            t = tss[(c0 + j) * s_tss]
             if t != t_last:  # one expm1 per distinct time_since_step in a row (once just after a step)
                 t_last = t
                 k = math.expm1(omega0 * max(0.0, dt - t)) if t < dt else 0.0
-            dx, dy = _icp_offset(com, vel, ankle, ic, iv, ia, omega0, rhox, rhoy)
-            x = c * dx + s * dy
-            y = c * dy - s * dx
-            uu = x * x + y * y
-            if uu <= r_in2:  # inside the foot: 0-step capturable (Corollary 2)
-                out[i] = 0
-                continue
-            j = i - c0
-            ux[j] = x
-            uy[j] = y
             kk[j] = k
-            dd[j] = math.sqrt(dx * dx + dy * dy)
-            if uu <= r_out2:
-                near[n_near] = j
-                px[n_near] = x
-                py[n_near] = y
-                n_near += 1
-            else:
-                far[n_far] = j
-                n_far += 1
+        n_near = 0
+        n_far = 0
+        for j in range(m):
+            u2 = uu[j]
+            out[c0 + j] = 0  # inside the foot: 0-step capturable (Corollary 2); the others are overwritten
+            near[n_near] = j
+            n_near += int(r_in2 < u2 <= r_out2)
+            far[n_far] = j
+            n_far += int(not u2 <= r_out2)  # NaN (an overflow) too: not capturable below
         # 0-step test of the states near the foot: the effective-ICP disk meets the foot
         if n_near > 0:
+            for t in range(n_near):
+                px[t] = ux[near[t]]
+                py[t] = uy[near[t]]
             _dist2_many(px, py, n_near, vx, vy, ex, ey, inv_ee, d2, cmin)
             for t in range(n_near):
-                j = near[t]
-                if cmin[t] >= 0.0 or math.sqrt(d2[t]) <= radius + tol:
-                    out[c0 + j] = 0
-                else:
-                    far[n_far] = j
-                    n_far += 1
+                far[n_far] = near[t]
+                n_far += int(not (cmin[t] >= 0.0 or math.sqrt(d2[t]) <= radius + tol))
         # distance from the ankle to region A, in the foot frame: k dist((1+k)/k u, F)
         for t in range(n_far):
             j = far[t]
@@ -220,12 +293,27 @@ def _steps_foot(com: np.ndarray, vel: np.ndarray, ankle: np.ndarray, yaw: np.nda
             px[t] = f * ux[j]
             py[t] = f * uy[j]
         _dist2_many(px, py, n_far, vx, vy, ex, ey, inv_ee, d2, cmin)
+        n_pending = 0
         for t in range(n_far):
             j = far[t]
             kj = kk[j]
             d_a = kj * math.sqrt(d2[t]) if kj > 0.0 else dd[j]
             dist = d_a - radius * (1.0 + kj)  # clipped at 0 in _n_from_dist, after the NaN test
-            out[c0 + j] = _n_from_dist(dist, p, table) if exact else _decided(dist, p)
+            dist_far[t] = dist
+            gap = dist - l_max - d_inf  # the decision of _n_from_dist
+            code = PENDING
+            code = INFINITE_STEPS if gap >= -tol else code
+            code = NOT_CAPTURABLE if not gap <= tol else code
+            out[c0 + j] = code
+            pending[n_pending] = t
+            n_pending += int(code == PENDING)
+        if exact:
+            for t_ in range(n_pending):
+                t = pending[t_]
+                out[c0 + far[t]] = _n_from_dist(dist_far[t], p, table)
+        else:
+            for t_ in range(n_pending):
+                out[c0 + far[pending[t_]]] = 1
 
 
 @_jit
@@ -235,10 +323,6 @@ def _decided(dist: float, p: np.ndarray) -> int:
     if not gap <= p[P_TOL]:
         return NOT_CAPTURABLE
     return INFINITE_STEPS if gap >= -p[P_TOL] else 1
-
-
-#: code of a state whose N is still to be computed (inside :func:`_steps_point`)
-PENDING = -2
 
 
 @_jit
