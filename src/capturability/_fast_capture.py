@@ -19,6 +19,12 @@ with two exact simplifications (no approximation is involved):
   ICP, :math:`\mathrm{dist}(\mathbf 0, A) = k\,\mathrm{dist}(\tfrac{1+k}{k}\mathbf u, F_{foot})`:
   one rotation of one point per state instead of rotating the foot's vertices.
 
+The kernels work in chunks of :data:`CHUNK` states and in passes without a branch per state where
+they can (a mispredicted branch on every other state cost more than the arithmetic): the ICP
+offsets (and the yaws' cos/sin, :func:`_cos_sin`) as SIMD code, k once per run of equal
+``time_since_step``, the decision by selects, and N (a logarithm) only for the states that need it;
+``is_capturable(state, inf)`` stops at the decision.
+
 N is then computed with the reference's own formula (the closed form of (26a) inverted by
 a logarithm, with its rounding guards), with the table of :math:`d_m` made by the
 reference's own :meth:`GaitModel._d_no_lunge`, so that integer results agree with the
@@ -166,7 +172,9 @@ def _cos_sin(a: float) -> tuple[float, float]:
     a = n pi/2 + r with |r| <= pi/4 (Cody-Waite reduction, exact for this range up to the rounding of
     r); Taylor series of degree 17 (sin) and 18 (cos) on [-pi/4, pi/4], whose truncation errors
     (pi/4)^19/19! and (pi/4)^20/20! are below 1e-18; then the quadrant n mod 4. Agrees with the C
-    library to a few units in the last place (the tests check 4e-16).
+    library to about an ulp (the tests check 2.3e-16). Written here because numba compiles calls of
+    math.cos / math.sin to SIMD code only with Intel's SVML, which the PyPI llvmlite lacks; a loop
+    of the library calls costs about 30 ns per yaw, this one about 7 ns (measured on this machine).
     """
     n = math.floor(a * 0.6366197723675814 + 0.5)  # 2/pi
     r = ((a - n * _P1) - n * _P2) - n * _P3
