@@ -525,6 +525,8 @@ def _field(arr: np.ndarray, shape: tuple[int, ...], core: int) -> np.ndarray:
     tail = arr.shape[arr.ndim - core:]
     if own != shape and math.prod(own) != 1:
         arr = np.broadcast_to(arr, shape + tail)
+    elif not arr.flags.writeable and arr.flags.c_contiguous and arr.dtype == np.float64:
+        return arr.reshape((-1,) + tail)  # a State's own fields: a read-only view as it is
     return _ro(np.ascontiguousarray(arr, dtype=np.float64).reshape((-1,) + tail))
 
 
@@ -552,11 +554,11 @@ def lunge_shift(model: GaitModel, state: State) -> tuple[float, np.ndarray]:
 
 
 def steps_flat(model: GaitModel, state: State, exact: bool = True) -> np.ndarray:
-    """Flattened int64 steps_to_capture of ``state`` (validated by ``model.check_state``).
+    """Flattened int64 steps_to_capture of ``state``, validated by the caller (``model.check_state``,
+    as :meth:`GaitModel._steps_flat` does: once, at the API edge).
 
     ``exact=False``: 1 in place of every finite N >= 1 (enough for ``is_capturable(state, inf)``).
     """
-    model.check_state(state)
     radius, rho = lunge_shift(model, state)
     shape = state.shape
     return _run(model, _field(state.com, shape, 1), _field(state.com_velocity, shape, 1), _field(state.ankle, shape, 1),
