@@ -142,6 +142,15 @@ def _icp_offset(com: np.ndarray, vel: np.ndarray, ankle: np.ndarray, ic: int, iv
             (com[ic, 1] - ankle[ia, 1]) + vel[iv, 1] / omega0 - rhoy)
 
 
+@_jit
+def _gap_code(gap: float, tol: float) -> int:
+    """The decision of :func:`_n_from_dist` by ``gap`` = dist - l_max - d_inf (m), by selects (no branch):
+    NOT_CAPTURABLE above ``tol`` (also NaN or inf: an overflow), INFINITE_STEPS within it, else PENDING."""
+    code = PENDING
+    code = INFINITE_STEPS if gap >= -tol else code
+    return NOT_CAPTURABLE if not gap <= tol else code
+
+
 # -- cos and sin of many yaws in a loop that compiles to SIMD code ---------------------------------
 def _split_half_pi() -> tuple[float, float, float]:
     """pi/2 as P1 + P2 + P3 with P1, P2 of 33 significant bits (so that n * P1, n * P2 are exact for
@@ -308,10 +317,7 @@ def _steps_foot(com: np.ndarray, vel: np.ndarray, ankle: np.ndarray, yaw: np.nda
             d_a = kj * math.sqrt(d2[t]) if kj > 0.0 else dd[j]
             dist = d_a - radius * (1.0 + kj)  # clipped at 0 in _n_from_dist, after the NaN test
             dist_far[t] = dist
-            gap = dist - l_max - d_inf  # the decision of _n_from_dist
-            code = PENDING
-            code = INFINITE_STEPS if gap >= -tol else code
-            code = NOT_CAPTURABLE if not gap <= tol else code
+            code = _gap_code(dist - l_max - d_inf, tol)
             out[c0 + j] = code
             pending[n_pending] = t
             n_pending += int(code == PENDING)
@@ -322,15 +328,6 @@ def _steps_foot(com: np.ndarray, vel: np.ndarray, ankle: np.ndarray, yaw: np.nda
         else:
             for t_ in range(n_pending):
                 out[c0 + far[pending[t_]]] = 1
-
-
-@_jit
-def _decided(dist: float, p: np.ndarray) -> int:
-    """As :func:`_n_from_dist`, but 1 for every finite N (``is_capturable(state, inf)``)."""
-    gap = dist - p[P_LMAX] - p[P_DINF]
-    if not gap <= p[P_TOL]:
-        return NOT_CAPTURABLE
-    return INFINITE_STEPS if gap >= -p[P_TOL] else 1
 
 
 @_jit
@@ -374,10 +371,7 @@ def _steps_point(com: np.ndarray, vel: np.ndarray, ankle: np.ndarray, tss: np.nd
         for j in range(m):
             d = dd[j]
             k = kk[j]
-            gap = (1.0 + k) * d - radius * (1.0 + k) - l_max - d_inf
-            code = PENDING
-            code = INFINITE_STEPS if gap >= -tol else code
-            code = NOT_CAPTURABLE if not gap <= tol else code  # also NaN or inf (an overflow): not capturable
+            code = _gap_code((1.0 + k) * d - radius * (1.0 + k) - l_max - d_inf, tol)
             code = 0 if d <= radius + tol else code
             out[c0 + j] = code
             pending[n_pending] = j
