@@ -19,6 +19,12 @@ with two exact simplifications (no approximation is involved):
   ICP, :math:`\mathrm{dist}(\mathbf 0, A) = k\,\mathrm{dist}(\tfrac{1+k}{k}\mathbf u, F_{foot})`:
   one rotation of one point per state instead of rotating the foot's vertices.
 
+The kernels work in chunks of :data:`CHUNK` states and in passes without a branch per state where
+they can (a mispredicted branch on every other state cost more than the arithmetic): the ICP
+offsets (and the yaws' cos/sin, :func:`_cos_sin`) as SIMD code, k once per run of equal
+``time_since_step``, the decision by selects, and N (a logarithm) only for the states that need it;
+``is_capturable(state, inf)`` stops at the decision.
+
 N is then computed with the reference's own formula (the closed form of (26a) inverted by
 a logarithm, with its rounding guards), with the table of :math:`d_m` made by the
 reference's own :meth:`GaitModel._d_no_lunge`, so that integer results agree with the
@@ -117,6 +123,8 @@ def _n_from_dist(dist: float, p: np.ndarray, table: np.ndarray) -> int:
 
 
 CHUNK = 256
+#: code of a state whose N is still to be computed (inside the kernels)
+PENDING = -2
 
 
 @_jit
@@ -135,80 +143,166 @@ def _icp_offset(com: np.ndarray, vel: np.ndarray, ankle: np.ndarray, ic: int, iv
 
 
 @_jit
+def _gap_code(gap: float, tol: float) -> int:
+    """The decision of :func:`_n_from_dist` by ``gap`` = dist - l_max - d_inf (m), by selects (no branch):
+    NOT_CAPTURABLE above ``tol`` (also NaN or inf: an overflow), INFINITE_STEPS within it, else PENDING."""
+    code = PENDING
+    code = INFINITE_STEPS if gap >= -tol else code
+    return NOT_CAPTURABLE if not gap <= tol else code
+
+
+# -- cos and sin of many yaws in a loop that compiles to SIMD code ---------------------------------
+def _split_half_pi() -> tuple[float, float, float]:
+    """pi/2 as P1 + P2 + P3 with P1, P2 of 33 significant bits (so that n * P1, n * P2 are exact for
+    |n| < 2^20) and P3 the rounded rest (Cody & Waite's argument reduction)."""
+    from decimal import Decimal, getcontext
+
+    getcontext().prec = 60
+    half_pi = Decimal("1.57079632679489661923132169163975144209858469968755291048747")
+    parts = []
+    rest = half_pi
+    for _ in range(2):
+        mant, exp = math.frexp(float(rest))
+        part = math.ldexp(math.floor(math.ldexp(mant, 33)), exp - 33)  # the leading 33 bits of rest
+        parts.append(part)
+        rest -= Decimal(part)
+    return parts[0], parts[1], float(rest)
+
+
+_P1, _P2, _P3 = _split_half_pi()
+#: largest |yaw| (rad) reduced by :func:`_cos_sin` (beyond, math.cos / math.sin)
+YAW_REDUCED_MAX = 1e5
+
+
+@_jit
+def _cos_sin(a: float) -> tuple[float, float]:
+    """cos(a), sin(a) for |a| <= :data:`YAW_REDUCED_MAX`, without a branch or a library call.
+
+    a = n pi/2 + r with |r| <= pi/4 (Cody-Waite reduction, exact for this range up to the rounding of
+    r); Taylor series of degree 17 (sin) and 18 (cos) on [-pi/4, pi/4], whose truncation errors
+    (pi/4)^19/19! and (pi/4)^20/20! are below 1e-18; then the quadrant n mod 4. Agrees with the C
+    library to about an ulp (the tests check 2.3e-16). Written here because numba compiles calls of
+    math.cos / math.sin to SIMD code only with Intel's SVML, which the PyPI llvmlite lacks; a loop
+    of the library calls costs about 30 ns per yaw, this one about 7 ns (measured on this machine).
+    """
+    n = math.floor(a * 0.6366197723675814 + 0.5)  # 2/pi
+    r = ((a - n * _P1) - n * _P2) - n * _P3
+    r2 = r * r
+    # 1/k! as literals: the loop vectorizer sees constants
+    ps = 7.647163731819816e-13 - r2 * 2.8114572543455206e-15
+    ps = 1.6059043836821613e-10 - r2 * ps
+    ps = 2.505210838544172e-08 - r2 * ps
+    ps = 2.7557319223985893e-06 - r2 * ps
+    ps = 0.0001984126984126984 - r2 * ps
+    ps = 0.008333333333333333 - r2 * ps
+    ps = 0.16666666666666666 - r2 * ps
+    sn = r - r * r2 * ps
+    pc = 4.779477332387385e-14 - r2 * 1.5619206968586225e-16
+    pc = 1.1470745597729725e-11 - r2 * pc
+    pc = 2.08767569878681e-09 - r2 * pc
+    pc = 2.755731922398589e-07 - r2 * pc
+    pc = 2.48015873015873e-05 - r2 * pc
+    pc = 0.001388888888888889 - r2 * pc
+    pc = 0.041666666666666664 - r2 * pc
+    cs = 1.0 - (0.5 * r2 - r2 * r2 * pc)
+    q = int(n) & 3  # cos, sin of a: (cs, sn), (-sn, cs), (-cs, -sn), (sn, -cs) for q = 0, 1, 2, 3
+    swap = (q & 1) == 1
+    sign_c = 1.0 - 2.0 * float(((q + 1) >> 1) & 1)
+    sign_s = 1.0 - 2.0 * float(q >> 1)
+    c = sign_c * (sn if swap else cs)
+    s = sign_s * (cs if swap else sn)
+    return c, s
+
+
+@_jit
 def _steps_foot(com: np.ndarray, vel: np.ndarray, ankle: np.ndarray, yaw: np.ndarray, tss: np.ndarray,
                 vx: np.ndarray, vy: np.ndarray, ex: np.ndarray, ey: np.ndarray, inv_ee: np.ndarray,
-                p: np.ndarray, table: np.ndarray, out: np.ndarray) -> None:
-    """steps_to_capture of B states with a convex foot; fields of length 1 broadcast.
+                p: np.ndarray, table: np.ndarray, exact: bool, out: np.ndarray) -> None:
+    """steps_to_capture of B states with a convex foot; fields of length 1 broadcast; ``exact`` as
+    in :func:`_steps_point`.
 
-    States are handled in chunks: a scalar pass computes the effective ICP in the foot frame and
-    sorts out the states that are surely 0-step capturable (inside the inscribed circle) or surely
-    not (outside the circle of radius r_max + lunge radius); the foot distances of the others
-    (0-step test) and the distances to region A are then computed by :func:`_dist2_many`.
+    States are handled in chunks, in passes as in :func:`_steps_point`: the effective ICP in the
+    foot frame (cos and sin of the yaws by :func:`_cos_sin`, SIMD code); k; the sorting (surely
+    0-step capturable: inside the inscribed circle; surely not: outside the circle of radius
+    r_max + lunge radius; near the foot: the others) into lists by index arithmetic; the foot
+    distances of the near states (0-step test) and the distances to region A by
+    :func:`_dist2_many`; the decision; N of the pending states.
     """
     B = out.shape[0]
     s_com, s_vel, s_ank, s_tss = _strides(com, vel, ankle, tss)
     omega0, dt, tol, radius, rhox, rhoy = p[P_OMEGA], p[P_DT], p[P_TOL], p[P_RADIUS], p[P_RHOX], p[P_RHOY]
+    l_max, d_inf = p[P_LMAX], p[P_DINF]
     s_yaw = 1 if yaw.shape[0] > 1 else 0
     r_out = p[P_RMAX] + radius + tol
     r_out2 = r_out * r_out * (1.0 + 1e-9)
     r_in = p[P_RIN] - 1e-9 * p[P_RMAX]
     r_in2 = r_in * r_in if r_in > 0.0 else -1.0
-    c = math.cos(yaw[0])
-    s = math.sin(yaw[0])
-    k = math.expm1(omega0 * max(0.0, dt - tss[0]))
+    cb = np.full(CHUNK, math.cos(yaw[0]))
+    sb = np.full(CHUNK, math.sin(yaw[0]))
+    t_last = tss[0]
+    k = math.expm1(omega0 * max(0.0, dt - t_last))
     ux = np.empty(CHUNK)
     uy = np.empty(CHUNK)
+    uu = np.empty(CHUNK)
     kk = np.empty(CHUNK)
     dd = np.empty(CHUNK)  # |xi - ankle| for k = 0
     near = np.empty(CHUNK, dtype=np.int64)
     far = np.empty(CHUNK, dtype=np.int64)
+    pending = np.empty(CHUNK, dtype=np.int64)
     px = np.empty(CHUNK)
     py = np.empty(CHUNK)
     d2 = np.empty(CHUNK)
     cmin = np.empty(CHUNK)
+    dist_far = np.empty(CHUNK)
     for c0 in range(0, B, CHUNK):
-        c1 = min(B, c0 + CHUNK)
-        n_near = 0
-        n_far = 0
-        for i in range(c0, c1):
-            ic = i * s_com
-            iv = i * s_vel
-            ia = i * s_ank
-            if s_yaw:
-                c = math.cos(yaw[i])
-                s = math.sin(yaw[i])
-            if s_tss:
-                k = math.expm1(omega0 * max(0.0, dt - tss[i]))
-            dx, dy = _icp_offset(com, vel, ankle, ic, iv, ia, omega0, rhox, rhoy)
+        m = min(B, c0 + CHUNK) - c0
+        if s_yaw:
+            big = 0
+            for j in range(m):
+                a = yaw[c0 + j]
+                cb[j], sb[j] = _cos_sin(a)
+                big += int(abs(a) > YAW_REDUCED_MAX)
+            if big:
+                for j in range(m):
+                    a = yaw[c0 + j]
+                    if abs(a) > YAW_REDUCED_MAX:
+                        cb[j] = math.cos(a)
+                        sb[j] = math.sin(a)
+        for j in range(m):
+            i = c0 + j
+            dx, dy = _icp_offset(com, vel, ankle, i * s_com, i * s_vel, i * s_ank, omega0, rhox, rhoy)
+            c = cb[j]
+            s = sb[j]
             x = c * dx + s * dy
             y = c * dy - s * dx
-            uu = x * x + y * y
-            if uu <= r_in2:  # inside the foot: 0-step capturable (Corollary 2)
-                out[i] = 0
-                continue
-            j = i - c0
             ux[j] = x
             uy[j] = y
-            kk[j] = k
+            uu[j] = x * x + y * y
             dd[j] = math.sqrt(dx * dx + dy * dy)
-            if uu <= r_out2:
-                near[n_near] = j
-                px[n_near] = x
-                py[n_near] = y
-                n_near += 1
-            else:
-                far[n_far] = j
-                n_far += 1
+        for j in range(m):
+            t = tss[(c0 + j) * s_tss]
+            if t != t_last:  # one expm1 per distinct time_since_step in a row (once just after a step)
+                t_last = t
+                k = math.expm1(omega0 * max(0.0, dt - t)) if t < dt else 0.0
+            kk[j] = k
+        n_near = 0
+        n_far = 0
+        for j in range(m):
+            u2 = uu[j]
+            out[c0 + j] = 0  # inside the foot: 0-step capturable (Corollary 2); the others are overwritten
+            near[n_near] = j
+            n_near += int(r_in2 < u2 <= r_out2)
+            far[n_far] = j
+            n_far += int(not u2 <= r_out2)  # NaN (an overflow) too: not capturable below
         # 0-step test of the states near the foot: the effective-ICP disk meets the foot
         if n_near > 0:
+            for t in range(n_near):
+                px[t] = ux[near[t]]
+                py[t] = uy[near[t]]
             _dist2_many(px, py, n_near, vx, vy, ex, ey, inv_ee, d2, cmin)
             for t in range(n_near):
-                j = near[t]
-                if cmin[t] >= 0.0 or math.sqrt(d2[t]) <= radius + tol:
-                    out[c0 + j] = 0
-                else:
-                    far[n_far] = j
-                    n_far += 1
+                far[n_far] = near[t]
+                n_far += int(not (cmin[t] >= 0.0 or math.sqrt(d2[t]) <= radius + tol))
         # distance from the ankle to region A, in the foot frame: k dist((1+k)/k u, F)
         for t in range(n_far):
             j = far[t]
@@ -216,33 +310,80 @@ def _steps_foot(com: np.ndarray, vel: np.ndarray, ankle: np.ndarray, yaw: np.nda
             px[t] = f * ux[j]
             py[t] = f * uy[j]
         _dist2_many(px, py, n_far, vx, vy, ex, ey, inv_ee, d2, cmin)
+        n_pending = 0
         for t in range(n_far):
             j = far[t]
             kj = kk[j]
             d_a = kj * math.sqrt(d2[t]) if kj > 0.0 else dd[j]
-            out[c0 + j] = _n_from_dist(d_a - radius * (1.0 + kj), p, table)  # clipped at 0 there, after the NaN test
+            dist = d_a - radius * (1.0 + kj)  # clipped at 0 in _n_from_dist, after the NaN test
+            dist_far[t] = dist
+            code = _gap_code(dist - l_max - d_inf, tol)
+            out[c0 + j] = code
+            pending[n_pending] = t
+            n_pending += int(code == PENDING)
+        if exact:
+            for t_ in range(n_pending):
+                t = pending[t_]
+                out[c0 + far[t]] = _n_from_dist(dist_far[t], p, table)
+        else:
+            for t_ in range(n_pending):
+                out[c0 + far[pending[t_]]] = 1
 
 
 @_jit
 def _steps_point(com: np.ndarray, vel: np.ndarray, ankle: np.ndarray, tss: np.ndarray,
-                 p: np.ndarray, table: np.ndarray, out: np.ndarray) -> None:
-    """steps_to_capture of B states with a point foot; fields of length 1 broadcast."""
+                 p: np.ndarray, table: np.ndarray, exact: bool, out: np.ndarray) -> None:
+    """steps_to_capture of B states with a point foot; fields of length 1 broadcast.
+
+    ``exact=False`` (``is_capturable(state, inf)``) stops at the decision: a state capturable in
+    some finite N gets 1 instead of its N (no logarithm).
+
+    In chunks of :data:`CHUNK` states, with no branch in the per-state passes but the last:
+    |effective ICP - ankle| (a loop that compiles to SIMD code); k of each state (one expm1 per
+    distinct time_since_step in a row: once for states just after a step); the decision
+    (0-step capturable, not capturable, only with infinitely many steps, or pending) and the
+    list of the pending states; their N by the reference's formula (:func:`_n_from_dist`).
+    Branching per state on the outcome costed a mispredicted branch (the pipeline's work) on
+    every other state, more than the arithmetic.
+    """
     B = out.shape[0]
     s_com, s_vel, s_ank, s_tss = _strides(com, vel, ankle, tss)
     omega0, dt, tol, radius, rhox, rhoy = p[P_OMEGA], p[P_DT], p[P_TOL], p[P_RADIUS], p[P_RHOX], p[P_RHOY]
-    k = math.expm1(omega0 * max(0.0, dt - tss[0]))
-    for i in range(B):
-        ic = i * s_com
-        iv = i * s_vel
-        ia = i * s_ank
-        if s_tss:
-            k = math.expm1(omega0 * max(0.0, dt - tss[i]))
-        dx, dy = _icp_offset(com, vel, ankle, ic, iv, ia, omega0, rhox, rhoy)
-        d = math.sqrt(dx * dx + dy * dy)
-        if d <= radius + tol:
-            out[i] = 0
-            continue
-        out[i] = _n_from_dist((1.0 + k) * d - radius * (1.0 + k), p, table)
+    l_max, d_inf = p[P_LMAX], p[P_DINF]
+    dd = np.empty(CHUNK)
+    kk = np.empty(CHUNK)
+    pending = np.empty(CHUNK, dtype=np.int64)
+    t_last = tss[0]
+    k_last = math.expm1(omega0 * max(0.0, dt - t_last))
+    for c0 in range(0, B, CHUNK):
+        m = min(B, c0 + CHUNK) - c0
+        for j in range(m):
+            i = c0 + j
+            dx, dy = _icp_offset(com, vel, ankle, i * s_com, i * s_vel, i * s_ank, omega0, rhox, rhoy)
+            dd[j] = math.sqrt(dx * dx + dy * dy)
+        for j in range(m):
+            t = tss[(c0 + j) * s_tss]
+            if t != t_last:
+                t_last = t
+                k_last = math.expm1(omega0 * max(0.0, dt - t)) if t < dt else 0.0
+            kk[j] = k_last
+        n_pending = 0
+        for j in range(m):
+            d = dd[j]
+            k = kk[j]
+            code = _gap_code((1.0 + k) * d - radius * (1.0 + k) - l_max - d_inf, tol)
+            code = 0 if d <= radius + tol else code
+            out[c0 + j] = code
+            pending[n_pending] = j
+            n_pending += int(code == PENDING)
+        if exact:
+            for t_ in range(n_pending):
+                j = pending[t_]
+                k = kk[j]
+                out[c0 + j] = _n_from_dist((1.0 + k) * dd[j] - radius * (1.0 + k), p, table)
+        else:
+            for t_ in range(n_pending):
+                out[c0 + pending[t_]] = 1
 
 
 # -- model-only quantities, computed once per model ------------------------------------------
@@ -378,6 +519,8 @@ def _field(arr: np.ndarray, shape: tuple[int, ...], core: int) -> np.ndarray:
     tail = arr.shape[arr.ndim - core:]
     if own != shape and math.prod(own) != 1:
         arr = np.broadcast_to(arr, shape + tail)
+    elif not arr.flags.writeable and arr.flags.c_contiguous and arr.dtype == np.float64:
+        return arr.reshape((-1,) + tail)  # a State's own fields: a read-only view as it is
     return _ro(np.ascontiguousarray(arr, dtype=np.float64).reshape((-1,) + tail))
 
 
@@ -404,48 +547,42 @@ def lunge_shift(model: GaitModel, state: State) -> tuple[float, np.ndarray]:
     return radius, rho
 
 
-def steps_flat(model: GaitModel, state: State) -> np.ndarray:
-    """Flattened int64 steps_to_capture of ``state`` (validated by ``model.check_state``)."""
-    model.check_state(state)
-    data = model_data(model)
+def steps_flat(model: GaitModel, state: State, exact: bool = True) -> np.ndarray:
+    """Flattened int64 steps_to_capture of ``state``, validated by the caller (``model.check_state``,
+    as :meth:`GaitModel._steps_flat` does: once, at the API edge).
+
+    ``exact=False``: 1 in place of every finite N >= 1 (enough for ``is_capturable(state, inf)``).
+    """
     radius, rho = lunge_shift(model, state)
     shape = state.shape
-    n = math.prod(shape)
-    p = data.params.copy()
-    p[P_RADIUS] = radius
-    p[P_RHOX] = rho[0]
-    p[P_RHOY] = rho[1]
-    com = _field(state.com, shape, 1)
-    vel = _field(state.com_velocity, shape, 1)
-    ankle = _field(state.ankle, shape, 1)
-    tss = _field(np.asarray(state.time_since_step), shape, 0)
-    out = np.empty(n, dtype=np.int64)
-    if data.foot is None:
-        _steps_point(com, vel, ankle, tss, p, data.table, out)
-    else:
-        yaw = _field(np.asarray(state.foot_yaw), shape, 0)
-        _steps_foot(com, vel, ankle, yaw, tss, *data.foot, p, data.table, out)
-    return out
+    return _run(model, _field(state.com, shape, 1), _field(state.com_velocity, shape, 1), _field(state.ankle, shape, 1),
+                _field(np.asarray(state.foot_yaw), shape, 0), _field(np.asarray(state.time_since_step), shape, 0),
+                radius, rho, math.prod(shape), exact)
 
 
 def arrays_steps(model: GaitModel, com: np.ndarray, vel: np.ndarray, ankle: np.ndarray, yaw: np.ndarray,
-                 tss: np.ndarray, radius: float, rho: np.ndarray) -> np.ndarray:
-    """steps_to_capture for flat, already validated arrays (the batch command's inner loop)."""
+                 tss: np.ndarray, radius: float, rho: np.ndarray, exact: bool = True) -> np.ndarray:
+    """steps_to_capture for flat, already validated arrays ((B, 2) or (1, 2), (B,) or (1,))."""
+    def c(a: np.ndarray) -> np.ndarray:
+        return _ro(np.ascontiguousarray(a, dtype=np.float64))
+
+    n = max(len(com), len(vel), len(ankle), len(yaw), len(tss))
+    return _run(model, c(com), c(vel), c(ankle), c(yaw), c(tss), radius, rho, n, exact)
+
+
+def _run(model: GaitModel, com: np.ndarray, vel: np.ndarray, ankle: np.ndarray, yaw: np.ndarray, tss: np.ndarray,
+         radius: float, rho: np.ndarray, n: int, exact: bool) -> np.ndarray:
+    """The kernel of ``model`` on contiguous read-only float64 fields; a new (n,) int64 result."""
     data = model_data(model)
     p = data.params.copy()
     p[P_RADIUS] = radius
     p[P_RHOX] = rho[0]
     p[P_RHOY] = rho[1]
-    out = np.empty(max(len(com), len(vel), len(ankle), len(yaw), len(tss)), dtype=np.int64)
-    def c(a: np.ndarray, dtype: Any) -> np.ndarray:
-        return _ro(np.ascontiguousarray(a, dtype=dtype))
-
+    out = np.empty(n, dtype=np.int64)
     if data.foot is None:
-        _steps_point(c(com, dtype=np.float64), c(vel, dtype=np.float64), c(ankle, dtype=np.float64),
-                     c(tss, dtype=np.float64), p, data.table, out)
+        _steps_point(com, vel, ankle, tss, p, data.table, exact, out)
     else:
-        _steps_foot(c(com, dtype=np.float64), c(vel, dtype=np.float64), c(ankle, dtype=np.float64),
-                    c(yaw, dtype=np.float64), c(tss, dtype=np.float64), *data.foot, p, data.table, out)
+        _steps_foot(com, vel, ankle, yaw, tss, *data.foot, p, data.table, exact, out)
     return out
 
 
