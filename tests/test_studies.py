@@ -267,6 +267,21 @@ def test_results_identical_for_1_2_and_8_workers_and_in_process(serial: dict[str
                 assert len(set(rep.chunk_workers.values())) >= min(n, 3), rep.chunk_workers
 
 
+def _wait_idle(address: str, timeout: float = 30.0) -> None:
+    """Wait until no worker of the cluster at ``address`` holds a task (a cancelled chunk that was running
+    goes on until it is done: the scheduler forgets it first, its worker when it finishes)."""
+    from distributed import Client
+
+    def n_tasks(dask_worker: Any) -> int:
+        return len(dask_worker.state.tasks)
+
+    deadline = time.monotonic() + timeout
+    with Client(address, timeout="10s") as c:
+        while sum(c.run(n_tasks).values()):
+            assert time.monotonic() < deadline, "the cluster did not become idle"
+            time.sleep(0.05)
+
+
 def test_interrupted_study_resumes_to_the_same_result(serial: dict[str, pd.DataFrame], cluster2: str, tmp_path: Path) -> None:
     """A study interrupted after a few chunks (KeyboardInterrupt, cluster torn down) resumes where it stopped."""
     out = tmp_path / "b"
@@ -279,6 +294,7 @@ def test_interrupted_study_resumes_to_the_same_result(serial: dict[str, pd.DataF
 
     with pytest.raises(KeyboardInterrupt):
         studies.run_study(spec_from_dict(BASIN), out, scheduler=cluster2, progress=stop_after_three)
+    _wait_idle(cluster2)  # a chunk already running when the client stopped still writes its (complete) file
     n_files = len(list((out / "chunks").glob("chunk-*.parquet")))
     total = studies.n_chunks(spec_from_dict(BASIN))
     assert 3 <= n_files < total

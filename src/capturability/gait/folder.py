@@ -175,19 +175,18 @@ def _run_dask(files: list[Path], options: dict[str, Any], subj: list[str | None]
               connect_timeout: float, progress: Callable[[int, int, str], None] | None,
               no_worker_timeout: float = 60.0) -> str:
     """Run :func:`analyse_one` for every file on a Dask cluster (the study engine's); fills ``results``."""
-    import time
     import uuid
 
     try:
-        from distributed import as_completed
+        import distributed  # noqa: F401
     except ImportError as exc:
         raise InvalidParameterError("workers", "running trials on Dask needs distributed (pip install "
                                                "'capturability[gait]'); workers=0 runs them in this process") from exc
 
-    from ..studies.engine import SchedulerUnreachableError, _client
+    from ..studies.engine import SchedulerUnreachableError, dask_client, drain
 
     tag = uuid.uuid4().hex[:12]
-    with _client(scheduler, n_local, connect_timeout) as (client, where, _):
+    with dask_client(scheduler, n_local, connect_timeout) as (client, where, _):
         if scheduler:
             try:
                 client.wait_for_workers(1, timeout=connect_timeout)
@@ -207,38 +206,18 @@ def _run_dask(files: list[Path], options: dict[str, Any], subj: list[str | None]
                 progress(done, len(files), str(files[i]))
 
         pending = set(keys.values())
-        try:
-            queue = as_completed(futures, loop=client.loop)
-            no_workers_since: float | None = None
-            last_check = time.monotonic()
-            while not queue.is_empty():
-                batch = queue.next_batch(block=False)
-                if not batch:
-                    time.sleep(0.02)
-                    now = time.monotonic()
-                    if now - last_check < 0.5:
-                        continue
-                    last_check = now  # a cluster that has lost every worker would wait forever
-                    if client.nthreads():
-                        no_workers_since = None
-                    elif no_workers_since is None:
-                        no_workers_since = now
-                    elif now - no_workers_since > no_worker_timeout:
-                        break
-                    continue
-                for fut in batch:
-                    i = keys[fut.key]
-                    pending.discard(i)
-                    if fut.status == "finished":
-                        finish(i, fut.result())
-                    else:  # an unexpected exception outside the analysis, or the worker died (KilledWorker)
-                        err = fut.exception()
-                        msg = f"{type(err).__name__}: {_message(err)}" if err is not None else f"task {fut.status}"
-                        finish(i, ([_error_row(files[i], subj[i], msg)], msg))
-                    fut.release()
-        finally:
-            for f in futures:
-                f.cancel()
+
+        def on_done(fut: Any) -> None:
+            i = keys[fut.key]
+            pending.discard(i)
+            if fut.status == "finished":
+                finish(i, fut.result())
+            else:  # an unexpected exception outside the analysis, or the worker died (KilledWorker)
+                err = fut.exception()
+                msg = f"{type(err).__name__}: {_message(err)}" if err is not None else f"task {fut.status}"
+                finish(i, ([_error_row(files[i], subj[i], msg)], msg))
+
+        drain(client, futures, on_done, no_worker_timeout=no_worker_timeout, check_interval=0.5)
         for i in sorted(pending):  # only after the cluster had no worker for no_worker_timeout seconds
             msg = f"not analysed: the Dask cluster ({where}) had no worker for {no_worker_timeout:g} s"
             finish(i, ([_error_row(files[i], subj[i], msg)], msg))

@@ -10,6 +10,14 @@ once (:mod:`.storage`), so that an interrupted study resumes where it stopped.
 * **Same bits everywhere.** A chunk is a pure function of ``(spec, index)``
   (:func:`.kinds.run_chunk`, seeds per chunk), and the results are read back in chunk
   order, so 1, 2 or 8 workers and a resumed run give identical tables.
+* **Who writes.** A worker that can write into the study directory writes its chunk file
+  itself and returns a few numbers; the client only records them. That the worker sees the
+  *same* directory is proved, not assumed: the client writes a random token into
+  ``DIR/chunks/.share-TOKEN`` and passes the token with every task; a worker that cannot
+  read that token there (a remote ``--scheduler`` without a shared file system), or cannot
+  write, returns the encoded Parquet file instead, and the client writes it. Either way
+  the file's bytes (apart from the chunk's timing in its metadata) and the atomic write
+  (temporary name, :func:`os.replace`) are the same.
 * **Failures.** A task that raises is retried ``retries`` times; a worker that dies is
   replaced (by its nanny, on a local cluster) and its chunks are rescheduled by Dask; every
   such death is reported in :attr:`StudyReport.worker_deaths`. Chunks that still fail are
@@ -22,6 +30,7 @@ from __future__ import annotations
 import contextlib
 import logging
 import os
+import secrets
 import socket
 import time
 from collections.abc import Callable, Iterator
@@ -35,7 +44,8 @@ from .kinds import n_chunks, run_chunk
 from .spec import StudySpec, load_spec
 from .storage import StudyDir, package_version, spec_hash
 
-__all__ = ["SchedulerUnreachableError", "StudyFailedError", "StudyReport", "local_cluster", "run_study"]
+__all__ = ["SchedulerUnreachableError", "StudyFailedError", "StudyReport", "dask_client", "drain", "local_cluster",
+           "probe_scheduler", "run_study", "share_token_path"]
 
 ENV_SCHEDULER = "DASK_SCHEDULER_ADDRESS"
 MAX_WORKERS = 512
@@ -82,8 +92,14 @@ class StudyReport:
     chunk_workers : dict
         Chunk index → the worker that computed it (its address; ``"in-process"`` without Dask).
     cpu_time : float
-        Sum of the CPU seconds of the threads that computed the chunks (unlike ``compute_time``,
-        not inflated when other processes share the CPUs).
+        Sum of the CPU seconds of the threads that computed, encoded and wrote the chunks
+        (unlike ``compute_time``, not inflated when other processes share the CPUs).
+    write_time : float
+        Sum of the seconds the chunks spent being encoded and written on the workers.
+    worker_writes : int
+        Chunks whose file the worker wrote itself (it shares the study directory).
+    client_writes : int
+        Chunks whose file the worker sent to the client, which wrote it.
     """
 
     out: Path
@@ -99,36 +115,84 @@ class StudyReport:
     startup_time: float = 0.0
     chunk_workers: dict[int, str] = field(default_factory=dict)
     cpu_time: float = 0.0
+    write_time: float = 0.0
+    worker_writes: int = 0
+    client_writes: int = 0
 
     def to_dict(self) -> dict[str, Any]:
         return {"out": str(self.out), "n_chunks": self.n_chunks, "computed": len(self.computed), "reused": self.reused,
                 "failed": {str(k): v for k, v in self.failed.items()}, "worker_deaths": self.worker_deaths,
                 "where": self.where, "workers": self.workers, "wall_time_s": self.wall_time,
                 "compute_time_s": self.compute_time, "startup_time_s": self.startup_time,
-                "workers_used": len(set(self.chunk_workers.values())), "cpu_time_s": self.cpu_time}
+                "workers_used": len(set(self.chunk_workers.values())), "cpu_time_s": self.cpu_time,
+                "write_time_s": self.write_time, "worker_writes": self.worker_writes,
+                "client_writes": self.client_writes}
 
 
-def _chunk_task(spec: StudySpec, index: int, crash_marker: str | None = None) -> dict[str, Any]:
-    """Run one chunk on a worker; returns the rows, the compute time and the worker's package version.
+SHARE_PREFIX = ".share-"
+
+
+def share_token_path(out: str | os.PathLike[str], token: str) -> Path:
+    """The token file by which a worker proves it sees the study directory ``out`` (module docstring)."""
+    return Path(out) / "chunks" / f"{SHARE_PREFIX}{token}"
+
+
+def _sees_study_dir(out: str | None, token: str | None) -> bool:
+    if out is None or token is None:
+        return False
+    try:
+        return share_token_path(out, token).read_text() == token
+    except (OSError, UnicodeDecodeError):
+        return False
+
+
+def _chunk_task(spec: StudySpec, index: int, crash_marker: str | None = None, out: str | None = None,
+                token: str | None = None, version: str | None = None) -> dict[str, Any]:
+    """Run one chunk on a worker and store it; returns a small dict of what was done.
+
+    The chunk file is written here when the worker reads ``token`` in the study directory
+    ``out`` (:func:`share_token_path`) and can write there (``"path"`` in the result);
+    otherwise the result carries the encoded file (``"data"``, bytes) for the client to
+    write. ``version`` is the client's package version: a worker of another version
+    returns its own at once, without computing or writing anything. Also in the result:
+    ``rows``, ``seconds`` (computing), ``write_seconds`` (encoding and writing),
+    ``cpu_seconds`` (CPU of both), ``version``, ``pid``, ``worker``.
 
     ``crash_marker`` (tests only): if the file does not exist yet, create it and kill this
     worker process, once, to exercise the engine's handling of dying workers.
     """
+    from .storage import encode_chunk
+
     if crash_marker is not None and not os.path.exists(crash_marker):
         with open(crash_marker, "x") as fh:
             fh.write(f"worker pid {os.getpid()} killed itself at chunk {index}\n")
         os._exit(17)
-    t0, c0 = time.perf_counter(), time.thread_time()
-    table = run_chunk(spec, index)
-    seconds, cpu = time.perf_counter() - t0, time.thread_time() - c0
     try:
         from distributed import get_worker
 
         where = str(get_worker().address)
     except (ImportError, ValueError):  # not on a Dask worker
         where = "in-process"
-    return {"table": table, "seconds": seconds, "cpu_seconds": cpu, "version": package_version(), "pid": os.getpid(),
-            "worker": where}
+    res: dict[str, Any] = {"version": package_version(), "pid": os.getpid(), "worker": where, "path": None,
+                           "data": None}
+    if version is not None and res["version"] != version:
+        return res
+    t0, c0 = time.perf_counter(), time.thread_time()
+    table = run_chunk(spec, index)
+    t1 = time.perf_counter()
+    extra = {"seconds": t1 - t0}
+    written = False
+    if _sees_study_dir(out, token):
+        try:
+            res["path"] = str(StudyDir(out).write_chunk(spec, index, table, extra))  # type: ignore[arg-type]
+            written = True
+        except OSError as exc:  # e.g. a read-only mount: the client writes it
+            res["write_error"] = f"{type(exc).__name__}: {exc}"
+    if not written:
+        res["data"] = encode_chunk(spec, index, table, extra)
+    res.update(rows=len(table), seconds=t1 - t0, write_seconds=time.perf_counter() - t1,
+               cpu_seconds=time.thread_time() - c0)
+    return res
 
 
 def _parse_address(address: str) -> tuple[str, int]:
@@ -186,7 +250,27 @@ def probe_scheduler(address: str, timeout: float = 5.0) -> None:
 
 
 @contextlib.contextmanager
-def _client(scheduler: str | None, workers: int | None, connect_timeout: float) -> Iterator[tuple[Any, str, int]]:
+def dask_client(scheduler: str | None, workers: int | None, connect_timeout: float = 5.0) -> Iterator[tuple[Any, str, int]]:
+    """A :class:`distributed.Client` for a study (or any batch of tasks), closed on exit.
+
+    Parameters
+    ----------
+    scheduler : str or None
+        Address of an existing Dask scheduler (``tcp://HOST:PORT``): it is probed first
+        (:func:`probe_scheduler`), so that an unreachable one fails within
+        ``connect_timeout`` s with :class:`SchedulerUnreachableError`. ``None``: a
+        :func:`local_cluster` is started, and stopped on exit.
+    workers : int or None
+        Size of the local cluster (default: one worker per CPU); ignored with ``scheduler``.
+    connect_timeout : float
+        Seconds to wait for the scheduler (s).
+
+    Yields
+    ------
+    (client, where, n)
+        The client, a description of where the tasks run (the scheduler address or
+        ``"local cluster (N workers)"``) and the number of workers (at connection time).
+    """
     from distributed import Client
 
     if scheduler:
@@ -212,6 +296,65 @@ def _client(scheduler: str | None, workers: int | None, connect_timeout: float) 
             client.close()
     finally:
         cluster.close()
+
+
+def drain(client: Any, futures: list[Any], on_done: Callable[[Any], None], *, no_worker_timeout: float = 60.0,
+          check_interval: float = 1.0, poll: float = 0.02) -> bool:
+    """Hand each of ``futures`` to ``on_done(future)`` as it completes, then release it.
+
+    A completed future is finished, erred (its task raised after its retries, or its worker
+    died too often: ``future.exception()``) or cancelled; ``on_done`` tells them apart by
+    ``future.status``. Waiting polls every ``poll`` s and checks every ``check_interval`` s
+    that the cluster still has a worker, because a cluster that has lost every worker would
+    make Dask wait forever.
+
+    Parameters
+    ----------
+    client : distributed.Client
+    futures : list of distributed.Future
+    on_done : callable
+        Called once per completed future, in completion order.
+    no_worker_timeout : float
+        Seconds (s) the cluster may have no worker at all before the wait is given up.
+    check_interval, poll : float
+        Seconds (s) between worker checks, and between polls of the completed futures.
+
+    Returns
+    -------
+    bool
+        True when every future was handed over; False when the cluster had no worker for
+        ``no_worker_timeout`` s. The futures not handed over are cancelled, also when
+        ``on_done`` raises or the wait is interrupted.
+    """
+    from distributed import as_completed
+
+    try:
+        queue = as_completed(futures, loop=client.loop)
+        no_workers_since: float | None = None
+        last_check = time.monotonic()
+        while not queue.is_empty():
+            batch = queue.next_batch(block=False)
+            if not batch:
+                time.sleep(poll)
+                now = time.monotonic()
+                if now - last_check < check_interval:
+                    continue
+                last_check = now
+                if client.nthreads():
+                    no_workers_since = None
+                elif no_workers_since is None:
+                    no_workers_since = now
+                elif now - no_workers_since > no_worker_timeout:
+                    return False
+                continue
+            for fut in batch:
+                on_done(fut)
+                fut.release()
+        return True
+    finally:
+        unfinished = [f for f in futures if not f.done()]
+        if unfinished:
+            client.cancel(unfinished)
 
 
 def local_cluster(n_workers: int, **kwargs: Any) -> Any:
@@ -297,69 +440,67 @@ def run_study(spec: StudySpec | str | os.PathLike[str], out: str | os.PathLike[s
         return report
     t0 = time.perf_counter()
     marker = None if _crash_once is None else str(_crash_once)
+    version = package_version()
 
     def finish(index: int, res: dict[str, Any]) -> None:
-        if res["version"] != package_version():
-            raise StudyFailedError(f"a worker runs capturability {res['version']}, this is {package_version()}; "
+        if res["version"] != version:
+            raise StudyFailedError(f"a worker runs capturability {res['version']}, this is {version}; "
                                    "install the same version on every worker", report)
-        store.write_chunk(spec, index, res["table"], {"seconds": res["seconds"]})
+        if res.get("data") is not None:
+            store.write_chunk_bytes(index, res["data"])
+            report.client_writes += 1
+        elif not store.chunk_path(index).is_file():
+            report.failed[index] = (f"the worker wrote {res.get('path')}, which is not in {store.chunks} as seen "
+                                    "from here")
+            return
+        else:
+            report.worker_writes += 1
         report.computed.append(index)
         report.chunk_workers[index] = str(res.get("worker", "?"))
         report.compute_time += float(res["seconds"])
+        report.write_time += float(res.get("write_seconds", 0.0))
         report.cpu_time += float(res.get("cpu_seconds", 0.0))
         if progress is not None:
             progress(len(done) + len(report.computed), total)
 
-    if workers == 0 and not scheduler:
-        report.where, report.workers = "in-process", 0
-        for i in todo:
-            finish(i, _chunk_task(spec, i))
-        report.wall_time = time.perf_counter() - t0
-        return report
+    token = secrets.token_hex(16)
+    share = share_token_path(store.path.resolve(), token)
+    share.write_text(token)
+    try:
+        if workers == 0 and not scheduler:
+            report.where, report.workers = "in-process", 0
+            for i in todo:
+                finish(i, _chunk_task(spec, i, None, str(store.path.resolve()), token, version))
+            report.wall_time = time.perf_counter() - t0
+            return report
 
-    from distributed import as_completed
+        with dask_client(scheduler, workers, connect_timeout) as (client, where, n):
+            report.where, report.workers = where, n
+            report.startup_time = time.perf_counter() - t0
+            t1 = time.perf_counter()
+            tag = spec_hash(spec)[:12]
+            keys = {f"study-{tag}-chunk-{i}": i for i in todo}
+            futures = [client.submit(_chunk_task, spec, i, marker, str(store.path.resolve()), token, version, key=k,
+                                     retries=retries, pure=False) for k, i in keys.items()]
 
-    with _client(scheduler, workers, connect_timeout) as (client, where, n):
-        report.where, report.workers = where, n
-        report.startup_time = time.perf_counter() - t0
-        t1 = time.perf_counter()
-        tag = spec_hash(spec)[:12]
-        keys = {f"study-{tag}-chunk-{i}": i for i in todo}
-        futures = [client.submit(_chunk_task, spec, i, marker, key=k, retries=retries, pure=False) for k, i in keys.items()]
-        try:
-            queue = as_completed(futures, loop=client.loop)
-            no_workers_since: float | None = None
-            last_check = time.monotonic()
-            while not queue.is_empty():
-                batch = queue.next_batch(block=False)
-                if not batch:
-                    time.sleep(0.02)
-                    if time.monotonic() - last_check < 1.0:
-                        continue
-                    last_check = time.monotonic()  # make sure the cluster still has workers
-                    if client.nthreads():
-                        no_workers_since = None
-                    elif no_workers_since is None:
-                        no_workers_since = last_check
-                    elif last_check - no_workers_since > no_worker_timeout:
-                        raise StudyFailedError(
-                            f"the cluster ({where}) has had no workers for {no_worker_timeout:g} s; "
-                            f"{len(report.computed)} chunks are written, run again to resume", report)
-                    continue
-                for fut in batch:
-                    i = keys[fut.key]
-                    if fut.status == "finished":
-                        finish(i, fut.result())
-                    else:
-                        exc = fut.exception()
-                        report.failed[i] = f"{type(exc).__name__}: {exc}"
-                    fut.release()
-        finally:
-            report.worker_deaths = _deaths(client, keys)
-            unfinished = [f for f in futures if not f.done()]  # interrupted: drop the rest (finished ones are released)
-            if unfinished:
-                client.cancel(unfinished)
-        report.wall_time = time.perf_counter() - t1
+            def on_done(fut: Any) -> None:
+                i = keys[fut.key]
+                if fut.status == "finished":
+                    finish(i, fut.result())
+                else:
+                    exc = fut.exception()
+                    report.failed[i] = f"{type(exc).__name__}: {exc}"
+
+            try:
+                if not drain(client, futures, on_done, no_worker_timeout=no_worker_timeout):
+                    raise StudyFailedError(
+                        f"the cluster ({where}) has had no workers for {no_worker_timeout:g} s; "
+                        f"{len(report.computed)} chunks are written, run again to resume", report)
+            finally:
+                report.worker_deaths = _deaths(client, keys)
+            report.wall_time = time.perf_counter() - t1
+    finally:
+        share.unlink(missing_ok=True)
     if report.failed:
         first = min(report.failed)
         raise StudyFailedError(f"{len(report.failed)} of {total} chunks failed after {retries} retries (chunk {first}: "

@@ -181,30 +181,80 @@ def basin_cells(spec: BasinSpec, index: int) -> tuple[int, np.ndarray]:
     return mi, np.arange(start, stop, dtype=np.int64)
 
 
+def grid_values(grids: list[np.ndarray], start: int, stop: int) -> list[np.ndarray]:
+    """The values of every axis at the flat cells ``start … stop-1`` of the C-ordered grid ``grids``.
+
+    The same as ``[g[i] for g, i in zip(grids, np.unravel_index(np.arange(start, stop), shape))]``
+    without the integer divisions of every cell (a run of cells is a repeat of blocks): the
+    last axis is a slice of the tiled grid, an axis of stride s repeats each value s times.
+    """
+    shape = [len(g) for g in grids]
+    n = stop - start
+    strides = [math.prod(shape[k + 1:]) for k in range(len(shape))]
+    out = []
+    for g, m, s in zip(grids, shape, strides, strict=True):
+        if s == 1:
+            off = start % m
+            out.append(np.tile(g, -(-(off + n) // m))[off:off + n])
+            continue
+        b0, b1 = start // s, (stop - 1) // s
+        blocks = np.arange(b0, b1 + 1, dtype=np.int64)
+        counts = np.full(len(blocks), s, dtype=np.int64)
+        counts[0] = min((b0 + 1) * s, stop) - start
+        if b1 > b0:
+            counts[-1] = stop - b1 * s
+        out.append(np.repeat(g[blocks % m], counts))
+    return out
+
+
 def basin_states(spec: BasinSpec, model: Any, cells: np.ndarray) -> State:
-    """The states of the given cells for ``model`` (ankle at the origin)."""
+    """The states of the given cells for ``model`` (ankle at the origin).
+
+    Only the grid axes of the spec become arrays (length ``len(cells)``); the fields that do
+    not vary (no velocity axis, no ``time_since_step`` axis, a fixed ``foot_yaw``, any yaw
+    of a point foot) stay scalars that the batch API broadcasts.
+    """
     axes = basin_axes(spec)
-    multi = np.unravel_index(cells, spec.shape())
-    vals = {a: g[m] for (a, g), m in zip(axes.items(), multi, strict=True)}
-    zero = np.zeros(len(cells))
-    vx, vy = vals.get("com_vx", zero), vals.get("com_vy", zero)
-    w = model.omega0
-    cx = vals["icp_x"] - vx / w if "icp_x" in vals else vals.get("com_x", zero)
-    cy = vals["icp_y"] - vy / w if "icp_y" in vals else vals.get("com_y", zero)
-    icp = np.stack([cx + vx / w, cy + vy / w], axis=-1)
-    if spec.foot_yaw == "toward_icp":
-        yaw = _yaws(model, np.arctan2(icp[:, 1], icp[:, 0]))
+    cells = np.asarray(cells, dtype=np.int64)
+    if len(cells) and cells[-1] - cells[0] == len(cells) - 1 and np.all(np.diff(cells) == 1):  # a chunk: a run of cells
+        values = grid_values(list(axes.values()), int(cells[0]), int(cells[-1]) + 1)
     else:
-        yaw = np.full(len(cells), float(spec.foot_yaw))
-    return State(com=np.stack([cx, cy], axis=-1), com_velocity=np.stack([vx, vy], axis=-1), foot_yaw=yaw,
-                 time_since_step=vals.get("time_since_step", zero), lunge=Lunge(spec.lunge))  # type: ignore[arg-type]
+        values = [g[m] for g, m in zip(axes.values(), np.unravel_index(cells, spec.shape()), strict=True)]
+    vals = dict(zip(axes, values, strict=True))
+    n = len(cells)
+    w = model.omega0
+    has_v = "com_vx" in vals or "com_vy" in vals
+    com = np.empty((n, 2))
+    vel: Any = (0.0, 0.0)
+    if has_v:
+        zero = np.zeros(n)
+        vx, vy = vals.get("com_vx", zero), vals.get("com_vy", zero)
+        vel = np.stack([vx, vy], axis=-1)
+        for j, (c, v) in enumerate((("x", vx), ("y", vy))):
+            com[:, j] = vals[f"icp_{c}"] - v / w if f"icp_{c}" in vals else vals.get(f"com_{c}", 0.0)
+    else:  # the CoM at rest on the ICP (bit-identical to icp - 0 / w)
+        for j, c in enumerate(("x", "y")):
+            com[:, j] = vals.get(f"icp_{c}", vals.get(f"com_{c}", 0.0))
+    yaw: Any
+    if spec.foot_yaw != "toward_icp":
+        yaw = float(spec.foot_yaw)
+    elif model.foot_or_none is None:
+        yaw = 0.0  # ignored by a point foot
+    else:
+        icp = com + vel / w if has_v else com
+        yaw = _yaws(model, np.arctan2(icp[:, 1], icp[:, 0]))
+    return State(com=com, com_velocity=vel, foot_yaw=yaw, time_since_step=vals.get("time_since_step", 0.0),
+                 lunge=Lunge(spec.lunge))  # type: ignore[arg-type]
 
 
 def run_basin_chunk(spec: BasinSpec, index: int) -> pd.DataFrame:
+    """Rows ``model`` (categorical: one name per chunk), ``cell`` (flat cell number, int64) and ``steps``
+    (int64, :meth:`~capturability.GaitModel.steps_to_capture`'s codes) of basin chunk ``index``."""
     mi, cells = basin_cells(spec, index)
     model = spec.model.models()[mi]
     steps = np.asarray(model.steps_to_capture(basin_states(spec, model, cells)), dtype=np.int64).reshape(-1)
-    return pd.DataFrame({"model": pd.Series([model.name] * len(cells), dtype="string"), "cell": cells, "steps": steps})
+    name = pd.Categorical.from_codes(np.zeros(len(cells), dtype=np.int8), categories=[model.name])
+    return pd.DataFrame({"model": name, "cell": cells, "steps": steps}, copy=False)
 
 
 # --------------------------------------------------------------------------- Monte Carlo

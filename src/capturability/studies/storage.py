@@ -18,6 +18,7 @@ import hashlib
 import json
 import os
 import shutil
+import uuid
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -29,7 +30,8 @@ import pyarrow.parquet as pq
 from ..errors import CapturabilityError
 from .spec import StudySpec, spec_from_dict
 
-__all__ = ["META_KEY", "StudyResult", "StudyStorageError", "StudyDir", "load_results", "spec_hash"]
+__all__ = ["META_KEY", "StudyResult", "StudyStorageError", "StudyDir", "chunk_table", "encode_chunk", "load_results",
+           "spec_hash", "write_options"]
 
 META_KEY = b"capturability.study"
 _CHUNK_GLOB = "chunk-*.parquet"
@@ -94,6 +96,8 @@ class StudyDir:
             if not overwrite:
                 raise StudyStorageError(f"--out {self.path} is not empty and is not a study directory")
         self.chunks.mkdir(parents=True, exist_ok=True)
+        for stale in self.chunks.glob(".share-*"):  # token files of an interrupted run (engine's module docstring)
+            stale.unlink(missing_ok=True)
         if not self.manifest.exists():
             data = {"spec": spec.to_dict(), "spec_hash": h, "version": ver, "kind": spec.kind, "n_chunks": n_chunks}
             tmp = self.manifest.with_suffix(".json.tmp")
@@ -130,15 +134,62 @@ class StudyDir:
 
     def write_chunk(self, spec: StudySpec, index: int, table: pd.DataFrame, extra: dict[str, Any] | None = None) -> Path:
         """Write one chunk atomically with the spec and the package version as schema metadata."""
-        t = pa.Table.from_pandas(table, preserve_index=False)
-        meta = {"spec": spec.to_dict(), "spec_hash": spec_hash(spec), "version": package_version(), "chunk": index,
-                **(extra or {})}
-        t = t.replace_schema_metadata({**(t.schema.metadata or {}), META_KEY: json.dumps(meta).encode()})
         dest = self.chunk_path(index)
-        tmp = dest.with_name(dest.name + ".tmp")
-        pq.write_table(t, tmp)
-        os.replace(tmp, dest)
+        tmp = _tmp_name(dest)
+        try:
+            pq.write_table(chunk_table(spec, index, table, extra), tmp, **write_options(spec))
+            os.replace(tmp, dest)
+        finally:
+            tmp.unlink(missing_ok=True)
         return dest
+
+    def write_chunk_bytes(self, index: int, data: bytes) -> Path:
+        """Write an encoded chunk file (:func:`encode_chunk`) atomically."""
+        dest = self.chunk_path(index)
+        tmp = _tmp_name(dest)
+        try:
+            tmp.write_bytes(data)
+            os.replace(tmp, dest)
+        finally:
+            tmp.unlink(missing_ok=True)
+        return dest
+
+
+def _tmp_name(dest: Path) -> Path:
+    """A temporary name next to ``dest``, unique per writer (two attempts at one chunk never share it);
+    :meth:`StudyDir.done_chunks` removes the debris of an interrupted write (``*.tmp``)."""
+    return dest.with_name(f"{dest.name}.{uuid.uuid4().hex[:12]}.tmp")
+
+
+#: Parquet options per study kind: the basin's few-valued columns dictionary-encoded, its cell
+#: numbers (a run of integers) delta-encoded and no compression on top (a 250,000-cell chunk:
+#: about 0.1 MB, written 5x faster than with the defaults, which spend their time on
+#: dictionary-encoding every cell number and compressing the result).
+WRITE_OPTIONS: dict[str, dict[str, Any]] = {
+    "basin": {"use_dictionary": ["model", "steps"], "column_encoding": {"cell": "DELTA_BINARY_PACKED"},
+              "compression": "none"},
+}
+
+
+def write_options(spec: StudySpec) -> dict[str, Any]:
+    """Keyword arguments of :func:`pyarrow.parquet.write_table` for the chunks of ``spec``."""
+    return dict(WRITE_OPTIONS.get(spec.kind, {}))
+
+
+def chunk_table(spec: StudySpec, index: int, table: pd.DataFrame, extra: dict[str, Any] | None = None) -> pa.Table:
+    """The Arrow table of one chunk with the study metadata (spec, spec hash, version, chunk, ``extra``)."""
+    t = pa.Table.from_pandas(table, preserve_index=False)
+    meta = {"spec": spec.to_dict(), "spec_hash": spec_hash(spec), "version": package_version(), "chunk": index,
+            **(extra or {})}
+    return t.replace_schema_metadata({**(t.schema.metadata or {}), META_KEY: json.dumps(meta).encode()})
+
+
+def encode_chunk(spec: StudySpec, index: int, table: pd.DataFrame, extra: dict[str, Any] | None = None) -> bytes:
+    """The bytes of the chunk file :meth:`StudyDir.write_chunk` would write (for a worker that cannot
+    write into the study directory itself: the client writes them, :meth:`StudyDir.write_chunk_bytes`)."""
+    sink = pa.BufferOutputStream()
+    pq.write_table(chunk_table(spec, index, table, extra), sink, **write_options(spec))
+    return bytes(sink.getvalue().to_pybytes())
 
 
 @dataclass
