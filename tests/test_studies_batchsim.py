@@ -86,3 +86,34 @@ def test_batch_simulation_refuses_bad_input() -> None:
         simulate_pushes(m, np.zeros((2, 2)), 0.0, 0.0, 0.0)
     with pytest.raises(cap.errors.CapturabilityError, match="simulator"):
         spec_from_dict({"kind": "monte_carlo", "monte_carlo": {"simulator": "fast"}})
+
+
+def test_lunge_remaining_effect_broadcasts_over_durations() -> None:
+    """One lunge per element (the batch simulator's use): equal to the scalar calls and to the definition
+    rho(t) = int_t^{2d} w e^{w (t - s)} dr_CMP(s) ds, integrated numerically (scipy.integrate.quad)."""
+    from scipy.integrate import quad
+
+    from capturability import dynamics as dyn
+
+    w = 3.2
+    rng = np.random.default_rng(5)
+    dur = np.concatenate([[0.0, 0.05, 0.2, 0.2], rng.uniform(0.01, 0.3, 8)])
+    # the edge classes: at the start, on the reversal, at the end, after the end, and in between
+    el = np.concatenate([[0.0, 0.05, 0.4, 1.0], rng.uniform(0.0, 0.7, 8)])
+    off = rng.normal(scale=0.05, size=(len(dur), 2))
+    got = dyn.lunge_remaining_effect(el, dur, off, w)
+    assert got.shape == (len(dur), 2)
+    for j in range(len(dur)):
+        assert np.array_equal(got[j], dyn.lunge_remaining_effect(float(el[j]), float(dur[j]), off[j], w))
+        t, d = float(el[j]), float(dur[j])
+
+        def integrand(s: float, t: float = t, d: float = d) -> float:
+            return float(w * np.exp(w * (t - s)) * (1.0 if s < d else -1.0))
+
+        pts = [p for p in (d,) if t < p < 2 * d]
+        f = quad(integrand, t, 2 * d, points=pts or None)[0] if t < 2 * d else 0.0
+        assert np.allclose(got[j], f * off[j], rtol=0, atol=1e-12)
+    # a scalar duration still broadcasts as before; bad durations are refused naming the parameter
+    assert np.array_equal(dyn.lunge_remaining_effect(el, 0.2, off, w), dyn.lunge_remaining_effect(el, np.full(len(el), 0.2), off, w))
+    with pytest.raises(cap.errors.InvalidParameterError, match="duration"):
+        dyn.lunge_remaining_effect(el, -dur - 0.1, off, w)

@@ -360,14 +360,19 @@ def lunge_remaining_effect(elapsed: Any, duration: Any, offset: Any, omega0: Any
     ----------
     elapsed : array_like, shape (...)
         Time since the lunge started (s), >= 0.
-    duration : float
-        Duration of each bang, :math:`\Delta t_{RM}` (s).
+    duration : float or array_like, shape (...)
+        Duration of each bang, :math:`\Delta t_{RM}` (s), >= 0; an array (one lunge per
+        element, e.g. a batch of simulations) broadcasts against ``elapsed``.
     offset : array_like, shape (..., 2)
         CMP displacement during the first bang, :math:`\tau_{hip}\hat{\mathbf e}_\tau\times\hat{\mathbf e}_z/(mg)` (m).
     """
     w = _omega(omega0)
     te = np.asarray(v.array("elapsed", elapsed, unit="s", nonnegative=True))
-    d = v.scalar("duration", duration, unit="s", nonnegative=True)
+    d: Any
+    if np.ndim(duration) == 0:
+        d = v.scalar("duration", duration, unit="s", nonnegative=True)
+    else:
+        d = v.array("duration", duration, unit="s", nonnegative=True)
     off = v.array("offset", offset, last=2, unit="m")
 
     def seg(a: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -38,6 +38,7 @@ from typing import Any
 
 import numpy as np
 
+from ..dynamics import lunge_remaining_effect
 from ..errors import InvalidParameterError, InvalidTypeError, ShapeError
 from ..foot import rotation
 from ..models import GaitModel
@@ -63,21 +64,6 @@ def _closest(p: np.ndarray, poly: np.ndarray) -> np.ndarray:
     k = np.argmin(np.hypot(d[..., 0], d[..., 1]), axis=1)
     q = cand[np.arange(len(p)), k]
     return np.where(inside[:, None], p, q)
-
-
-def _remaining(elapsed: np.ndarray, duration: np.ndarray, offset: np.ndarray, w: float) -> np.ndarray:
-    """Row-wise :func:`capturability.dynamics.lunge_remaining_effect` (m)."""
-    te = np.maximum(elapsed, 0.0)
-
-    def seg(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        lo = np.maximum(a, te)
-        hi = np.maximum(b, te)
-        return np.exp(-w * (lo - te)) - np.exp(-w * (hi - te))
-
-    z = np.zeros_like(te)
-    with np.errstate(under="ignore"):
-        factor = seg(z, z + duration) - seg(z + duration, z + 2 * duration)
-    return factor[:, None] * offset
 
 
 class _Batch:
@@ -139,7 +125,8 @@ class _Batch:
         prog = self.lstat[idx] == _IN_PROGRESS
         if np.any(prog):
             j = idx[prog]
-            r[prog] = r[prog] - _remaining(self.t[j] - self.lg_start[j], self.lg_dur[j], self.lg_off[j], self.w)
+            r[prog] = r[prog] - lunge_remaining_effect(np.maximum(self.t[j] - self.lg_start[j], 0.0), self.lg_dur[j],
+                                                        self.lg_off[j], self.w)
         return r
 
 
