@@ -20,6 +20,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as hst
 from scipy.optimize import brentq
 
 from capturability import cli, presets, studies
@@ -262,6 +264,8 @@ def test_results_identical_for_1_2_and_8_workers_and_in_process(serial: dict[str
         for name, d in (("basin", BASIN), ("mc", MC_SMALL)):
             rep = studies.run_study(spec_from_dict(d), tmp_path / f"{name}{n}", scheduler=address)
             assert rep.workers == n and len(rep.computed) == rep.n_chunks
+            assert rep.worker_writes == rep.n_chunks and rep.client_writes == 0  # they share tmp_path with us
+            assert not list((tmp_path / f"{name}{n}" / "chunks").glob(".share-*"))  # the token file is removed
             _same(_table(tmp_path / f"{name}{n}"), serial[name])
             if name == "basin":  # the chunks were spread over the workers (25 chunks)
                 assert len(set(rep.chunk_workers.values())) >= min(n, 3), rep.chunk_workers
@@ -326,6 +330,74 @@ def test_a_dying_worker_is_retried_and_reported(serial: dict[str, pd.DataFrame],
     assert rep.worker_deaths and "died while running chunk" in rep.worker_deaths[0]
     assert not rep.failed
     _same(_table(tmp_path / "c"), serial["basin"])
+
+
+def test_a_worker_that_cannot_see_the_study_dir_sends_the_file(serial: dict[str, pd.DataFrame], cluster8: str,
+                                                                tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Workers that do not read the client's token in the study directory (a remote cluster without a shared
+    file system: here the in-process workers of cluster8, told so) send the encoded file; the client writes it."""
+    from capturability.studies import engine
+
+    monkeypatch.setattr(engine, "_sees_study_dir", lambda out, token: False)
+    rep = studies.run_study(spec_from_dict(BASIN), tmp_path / "f", scheduler=cluster8)
+    assert rep.client_writes == rep.n_chunks and rep.worker_writes == 0 and not rep.failed
+    _same(_table(tmp_path / "f"), serial["basin"])
+
+
+def test_chunk_task_writes_only_where_it_reads_the_token(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import pyarrow.parquet as pq
+
+    from capturability.studies import engine
+    from capturability.studies.storage import StudyDir
+
+    spec = spec_from_dict(BASIN)
+    store = StudyDir(tmp_path / "t")
+    store.prepare(spec, studies.n_chunks(spec))
+    out = str(store.path.resolve())
+    ref = studies.run_chunk(spec, 4)
+    # no token file (another machine's directory of the same name): the file comes back as bytes
+    res = engine._chunk_task(spec, 4, None, out, "0" * 32)
+    assert res["path"] is None and isinstance(res["data"], bytes) and not store.chunk_path(4).exists()
+    store.write_chunk_bytes(4, res["data"])
+    back = pq.read_table(store.chunk_path(4))
+    _same(back.to_pandas(), ref)
+    assert json.loads(back.schema.metadata[b"capturability.study"])["chunk"] == 4
+    store.chunk_path(4).unlink()
+    # a token file with other contents does not count either
+    engine.share_token_path(out, "a" * 32).write_text("b" * 32)
+    assert engine._chunk_task(spec, 4, None, out, "a" * 32)["data"] is not None
+    # the token read there: the worker writes the file itself and returns no rows
+    engine.share_token_path(out, "c" * 32).write_text("c" * 32)
+    res = engine._chunk_task(spec, 4, None, out, "c" * 32)
+    assert res["data"] is None and res["path"] == str(store.chunk_path(4)) and res["rows"] == len(ref)
+    _same(pq.read_table(store.chunk_path(4)).to_pandas(), ref)
+    assert store.done_chunks(spec) == {4}
+    # a worker of another version computes and writes nothing
+    store.chunk_path(4).unlink()
+    res = engine._chunk_task(spec, 4, None, out, "c" * 32, "0.0.0-other")
+    assert res["data"] is None and res["path"] is None and "rows" not in res and not store.chunk_path(4).exists()
+    # the token read but the directory not writable (e.g. a read-only mount): the file comes back as bytes
+
+    def refuse(*args: Any, **kwargs: Any) -> Path:
+        raise PermissionError(13, "Permission denied")
+
+    monkeypatch.setattr(StudyDir, "write_chunk", refuse)
+    res = engine._chunk_task(spec, 4, None, out, "c" * 32)
+    assert isinstance(res["data"], bytes) and "PermissionError" in res["write_error"] and not store.chunk_path(4).exists()
+
+
+@settings(max_examples=200, deadline=None)
+@given(shape=hst.lists(hst.integers(1, 7), min_size=1, max_size=4), data=hst.data())
+def test_grid_values_are_the_unravelled_grid(shape: list[int], data: Any) -> None:
+    """kinds.grid_values (blocks and tiles) against numpy.unravel_index, for every run of cells (edges included)."""
+    grids = [np.linspace(-1.0, 1.0, m) + 0.01 * k for k, m in enumerate(shape)]
+    total = math.prod(shape)
+    start = data.draw(hst.integers(0, total - 1))
+    stop = data.draw(hst.integers(start + 1, total))
+    got = kinds.grid_values(grids, start, stop)
+    ref = np.unravel_index(np.arange(start, stop), shape)
+    for g, v, i in zip(grids, got, ref, strict=True):
+        assert np.array_equal(v, g[i])
 
 
 def _free_port() -> int:
