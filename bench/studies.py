@@ -6,7 +6,11 @@ warmed up, so that process start-up is reported separately). Printed: wall times
 2-worker / 1-worker throughput ratio (target >= 1.6 on the basin, on 2 cores), the scaling
 efficiency (ratio / 2) and Dask's overhead per chunk,
 ``(wall_1worker - serial) / chunks``. The results of the three runs are checked to be
-identical. The machine's load (``os.getloadavg``) is printed with the numbers.
+identical. The machine's load (``os.getloadavg``) is printed with the numbers, and the
+thread CPU time per item of every run (robust to other processes on the machine: when the
+wall-time ratio is low but the CPU per item is the same in all runs, the machine was busy).
+The workers write their own chunk files (they share this machine's file system); the
+last lines (``SUMMARY``) give the ratio of each study against its target.
 
     python bench/studies.py                       # 10^7-state basin, 10^5-push Monte Carlo
     python bench/studies.py --basin-states 1e6 --pushes 2000 --model point_foot
@@ -54,10 +58,10 @@ def run_three(spec: studies.StudySpec, root: Path, label: str, unit: str) -> dic
     rep_serial = rep.compute_time
     cpus = {0: rep.cpu_time}
     items = spec.n_items() * (len(spec.model.variants) if isinstance(spec, studies.BasinSpec) else 1)
-    print(f"serial in-process : {serial:8.2f} s  (compute {rep.compute_time:.2f} s)  {items / serial:12.0f} {unit}/s  "
-          f"[{_load()}]")
+    print(f"serial in-process : {serial:8.2f} s  (compute {rep.compute_time:.2f} s, write {rep.write_time:.2f} s)  "
+          f"{items / serial:12.0f} {unit}/s  [{_load()}]")
     ref = studies.load_results(root / "serial").table
-    walls, computes = {}, {}
+    walls, computes, writes = {}, {}, {}
     for n in (1, 2):
         with local_cluster(n) as cluster, Client(cluster) as client:  # the cluster run_study would start
             client.run(_warm)  # imports and compiled kernels loaded on every worker before the clock starts
@@ -65,23 +69,37 @@ def run_three(spec: studies.StudySpec, root: Path, label: str, unit: str) -> dic
             rep = studies.run_study(spec, root / f"w{n}", scheduler=cluster.scheduler_address)
             walls[n] = time.perf_counter() - t0
             computes[n] = rep.compute_time
+            writes[n] = rep.write_time
             cpus[n] = rep.cpu_time
-            print(f"{n} worker(s)       : {walls[n]:8.2f} s  (compute {rep.compute_time:.2f} s, startup of the "
-                  f"client connection {rep.startup_time:.2f} s)  {items / walls[n]:12.0f} {unit}/s  "
-                  f"(chunks on {len(set(rep.chunk_workers.values()))} worker(s))  [{_load()}]")
+            print(f"{n} worker(s)       : {walls[n]:8.2f} s  (compute {rep.compute_time:.2f} s, write {rep.write_time:.2f} s, "
+                  f"startup of the client connection {rep.startup_time:.2f} s)  {items / walls[n]:12.0f} {unit}/s  "
+                  f"(chunks on {len(set(rep.chunk_workers.values()))} worker(s), files written by the workers "
+                  f"{rep.worker_writes}, by the client {rep.client_writes})  [{_load()}]")
         pd.testing.assert_frame_equal(studies.load_results(root / f"w{n}").table, ref, check_exact=True)
     ratio = walls[1] / walls[2]
     print(f"2-worker / 1-worker throughput : {ratio:5.2f}x   scaling efficiency {100 * ratio / 2:5.1f} %")
     print(f"1-worker / serial wall time    : {walls[1] / serial:5.2f}   Dask overhead per chunk "
           f"{1e3 * (walls[1] - serial) / chunks:7.2f} ms (against the serial run), "
-          f"{1e3 * (walls[1] - computes[1]) / chunks:7.2f} ms (1-worker wall time not spent computing; robust to load)")
+          f"{1e3 * (walls[1] - computes[1] - writes[1]) / chunks:7.2f} ms (1-worker wall time not spent computing or "
+          "writing chunk files; robust to load)")
     print(f"compute time per item: serial {1e6 * rep_serial / spec.n_items():.2f} us, 1 worker "
           f"{1e6 * computes[1] / spec.n_items():.2f} us (a difference means the machine's load changed)")
     print(f"CPU time per item (thread CPU s, robust to load): serial {1e6 * cpus[0] / spec.n_items():.2f} us, 1 worker "
           f"{1e6 * cpus[1] / spec.n_items():.2f} us, 2 workers {1e6 * cpus[2] / spec.n_items():.2f} us "
           f"(2-worker / 1-worker CPU per item {cpus[2] / cpus[1]:.3f}: extra work of running in parallel)")
     print("results identical across serial, 1 and 2 workers: yes")
-    return {"serial": serial, "w1": walls[1], "w2": walls[2], "ratio": ratio}
+    return {"serial": serial, "w1": walls[1], "w2": walls[2], "ratio": ratio, "items": items, "chunks": chunks,
+            "cpu_us": {k: 1e6 * c / spec.n_items() for k, c in cpus.items()}, "load": os.getloadavg()[0]}
+
+
+def summary(label: str, r: dict, target: float | None) -> str:
+    """One line per study: the 2-worker / 1-worker throughput against its target, with the load and CPU per item."""
+    cpu = r["cpu_us"]
+    verdict = "" if target is None else f" (target >= {target:.1f}: {'MET' if r['ratio'] >= target else 'NOT MET'})"
+    return (f"SUMMARY {label}: 2-worker / 1-worker throughput {r['ratio']:.2f}x{verdict}; wall serial {r['serial']:.2f} s, "
+            f"1 worker {r['w1']:.2f} s, 2 workers {r['w2']:.2f} s; {r['items']} items, {r['chunks']} chunks; CPU per item "
+            f"serial/1/2 workers {cpu[0]:.3f}/{cpu[1]:.3f}/{cpu[2]:.3f} us; load {r['load']:.2f} on {os.cpu_count()} CPUs "
+            f"(ratio trustworthy only on an idle machine: load < 1)")
 
 
 def scalar_baseline(mc: dict, pushes: int) -> None:
@@ -127,13 +145,15 @@ def main() -> None:
     root = Path(tempfile.mkdtemp(prefix="bench_studies_"))
     try:
         print(f"capturability study benchmark  [{_load()}]")
+        lines: list[str] = []
         if "basin" not in args.skip:
             side = max(2, round(args.basin_states ** 0.5))
             basin = spec_from_dict({"kind": "basin", "name": "bench_basin", "chunk_size": args.basin_chunk,
                                     "model": {"variants": [args.model]},
                                     "basin": {"icp_x": {"min": -0.8, "max": 0.8, "num": side},
                                               "icp_y": {"min": -0.8, "max": 0.8, "num": side}}})
-            run_three(basin, root / "basin", f"capture basin {side}x{side} = {side * side} states ({args.model})", "states")
+            lines.append(summary("basin", run_three(basin, root / "basin", f"capture basin {side}x{side} = {side * side} "
+                                                                           f"states ({args.model})", "states"), 1.6))
         if "mc" not in args.skip:
             mc_dict = {"kind": "monte_carlo", "name": "bench_mc", "seed": 1, "chunk_size": args.mc_chunk,
                        "model": {"variants": [args.mc_model]},
@@ -142,8 +162,11 @@ def main() -> None:
             mc = spec_from_dict(mc_dict)
             if args.scalar_sample > 0:
                 scalar_baseline(mc_dict, args.scalar_sample)
-            run_three(mc, root / "mc", f"Monte Carlo push recovery, {int(args.pushes)} pushes ({args.mc_model}, minimum_step, "
-                                       f"vectorised simulator)", "pushes")
+            lines.append(summary("monte carlo", run_three(mc, root / "mc", f"Monte Carlo push recovery, {int(args.pushes)} "
+                                                                           f"pushes ({args.mc_model}, minimum_step, "
+                                                                           "vectorised simulator)", "pushes"), None))
+        print()
+        print("\n".join(lines))
     finally:
         shutil.rmtree(root, ignore_errors=True)
 

@@ -386,6 +386,39 @@ def test_chunk_task_writes_only_where_it_reads_the_token(tmp_path: Path, monkeyp
     assert isinstance(res["data"], bytes) and "PermissionError" in res["write_error"] and not store.chunk_path(4).exists()
 
 
+@pytest.mark.parametrize("foot_yaw", ["toward_icp", 0.4])
+def test_basin_cells_with_velocity_axes_are_the_states_of_the_spec(foot_yaw: Any) -> None:
+    """Every cell of a basin over ICP x, CoM velocity, CoM y and time since the step, built one by one from the
+    spec's definition (CoM = ICP - v / omega0, yaw toward the ICP by the foot's optimal_yaw), has the chunk's steps."""
+    from capturability import State
+
+    d = {"kind": "basin", "name": "v", "chunk_size": 7, "model": {"variants": ["point_foot", "finite_foot"]},
+         "basin": {"icp_x": {"min": -0.3, "max": 0.5, "num": 4}, "com_vx": [-0.4, 0.0, 0.5], "com_vy": [0.2],
+                   "com_y": {"min": -0.1, "max": 0.2, "num": 3}, "time_since_step": [0.0, 0.3], "foot_yaw": foot_yaw}}
+    spec = spec_from_dict(d)
+    t = pd.concat([studies.run_chunk(spec, i) for i in range(studies.n_chunks(spec))], ignore_index=True)
+    grids = {a: r.grid() for a, r in spec.axes.items()}
+    for m in spec.model.models():
+        sub = t[t["model"] == m.name]
+        assert sorted(sub["cell"]) == list(range(spec.n_items()))
+        for cell, steps in zip(sub["cell"], sub["steps"], strict=True):
+            idx = dict(zip(grids, np.unravel_index(int(cell), spec.shape()), strict=True))
+            v = {a: float(g[idx[a]]) for a, g in grids.items()}
+            com = (v["icp_x"] - v["com_vx"] / m.omega0, v["com_y"])
+            icp = (com[0] + v["com_vx"] / m.omega0, com[1] + v["com_vy"] / m.omega0)
+            yaw = float(m.foot.optimal_yaw(math.atan2(icp[1], icp[0]))) if foot_yaw == "toward_icp" and m.foot_or_none else (
+                0.4 if foot_yaw != "toward_icp" else 0.0)
+            s = State(com=com, com_velocity=(v["com_vx"], v["com_vy"]), foot_yaw=yaw, time_since_step=v["time_since_step"])
+            want = m.steps_to_capture(s)
+            code = NOT_CAPTURABLE if want is None else INFINITE_STEPS if want == math.inf else int(want)
+            assert steps == code, (m.name, cell, v)
+    # flat cell numbers (not a run) give the same states as the run
+    m = spec.model.models()[1]
+    a, b = kinds.basin_states(spec, m, range(3, 40)), kinds.basin_states(spec, m, np.arange(3, 40))
+    for f in ("com", "com_velocity", "foot_yaw", "time_since_step"):
+        assert np.array_equal(np.broadcast_to(getattr(a, f), getattr(b, f).shape), getattr(b, f))
+
+
 @settings(max_examples=200, deadline=None)
 @given(shape=hst.lists(hst.integers(1, 7), min_size=1, max_size=4), data=hst.data())
 def test_grid_values_are_the_unravelled_grid(shape: list[int], data: Any) -> None:

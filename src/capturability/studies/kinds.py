@@ -207,19 +207,21 @@ def grid_values(grids: list[np.ndarray], start: int, stop: int) -> list[np.ndarr
     return out
 
 
-def basin_states(spec: BasinSpec, model: Any, cells: np.ndarray) -> State:
+def basin_states(spec: BasinSpec, model: Any, cells: np.ndarray | range) -> State:
     """The states of the given cells for ``model`` (ankle at the origin).
 
-    Only the grid axes of the spec become arrays (length ``len(cells)``); the fields that do
-    not vary (no velocity axis, no ``time_since_step`` axis, a fixed ``foot_yaw``, any yaw
-    of a point foot) stay scalars that the batch API broadcasts.
+    ``cells``: flat cell numbers, or a :class:`range` of them with step 1 (a chunk, whose grid
+    values :func:`grid_values` finds without dividing every cell number). Only the grid axes of
+    the spec become arrays (length ``len(cells)``); the fields that do not vary (no velocity
+    axis, no ``time_since_step`` axis, a fixed ``foot_yaw``, any yaw of a point foot) stay
+    scalars that the batch API broadcasts.
     """
     axes = basin_axes(spec)
-    cells = np.asarray(cells, dtype=np.int64)
-    if len(cells) and cells[-1] - cells[0] == len(cells) - 1 and np.all(np.diff(cells) == 1):  # a chunk: a run of cells
-        values = grid_values(list(axes.values()), int(cells[0]), int(cells[-1]) + 1)
+    if isinstance(cells, range) and cells.step == 1:
+        values = grid_values(list(axes.values()), cells.start, cells.stop) if len(cells) else [g[:0] for g in axes.values()]
     else:
-        values = [g[m] for g, m in zip(axes.values(), np.unravel_index(cells, spec.shape()), strict=True)]
+        flat = np.asarray(cells, dtype=np.int64)
+        values = [g[m] for g, m in zip(axes.values(), np.unravel_index(flat, spec.shape()), strict=True)]
     vals = dict(zip(axes, values, strict=True))
     n = len(cells)
     w = model.omega0
@@ -252,7 +254,8 @@ def run_basin_chunk(spec: BasinSpec, index: int) -> pd.DataFrame:
     (int64, :meth:`~capturability.GaitModel.steps_to_capture`'s codes) of basin chunk ``index``."""
     mi, cells = basin_cells(spec, index)
     model = spec.model.models()[mi]
-    steps = np.asarray(model.steps_to_capture(basin_states(spec, model, cells)), dtype=np.int64).reshape(-1)
+    run = range(int(cells[0]), int(cells[-1]) + 1) if len(cells) else range(0)  # basin_cells: consecutive numbers
+    steps = np.asarray(model.steps_to_capture(basin_states(spec, model, run)), dtype=np.int64).reshape(-1)
     name = pd.Categorical.from_codes(np.zeros(len(cells), dtype=np.int8), categories=[model.name])
     return pd.DataFrame({"model": name, "cell": cells, "steps": steps}, copy=False)
 
