@@ -207,11 +207,11 @@ def _run_dask(files: list[Path], options: dict[str, Any], subj: list[str | None]
 
         pending = set(keys.values())
 
-        def on_done(fut: Any) -> None:
+        def on_done(fut: Any, result: Any) -> None:
             i = keys[fut.key]
             pending.discard(i)
             if fut.status == "finished":
-                finish(i, fut.result())
+                finish(i, result)
             else:  # an unexpected exception outside the analysis, or the worker died (KilledWorker)
                 err = fut.exception()
                 msg = f"{type(err).__name__}: {_message(err)}" if err is not None else f"task {fut.status}"

@@ -298,22 +298,26 @@ def dask_client(scheduler: str | None, workers: int | None, connect_timeout: flo
         cluster.close()
 
 
-def drain(client: Any, futures: list[Any], on_done: Callable[[Any], None], *, no_worker_timeout: float = 60.0,
+def drain(client: Any, futures: list[Any], on_done: Callable[[Any, Any], None], *, no_worker_timeout: float = 60.0,
           check_interval: float = 1.0, poll: float = 0.02) -> bool:
-    """Hand each of ``futures`` to ``on_done(future)`` as it completes, then release it.
+    """Hand each of ``futures`` to ``on_done(future, result)`` as it completes, then release it.
 
-    A completed future is finished, erred (its task raised after its retries, or its worker
-    died too often: ``future.exception()``) or cancelled; ``on_done`` tells them apart by
-    ``future.status``. Waiting polls every ``poll`` s and checks every ``check_interval`` s
-    that the cluster still has a worker, because a cluster that has lost every worker would
-    make Dask wait forever.
+    A completed future is finished (``result`` is its result), erred (its task raised after
+    its retries, or its worker died too often: ``future.exception()``) or cancelled;
+    ``on_done`` tells them apart by ``future.status``. The results are fetched from the
+    workers in the background as the tasks finish, many at once (``as_completed(...,
+    with_results=True)``), not one round trip after another in this thread: fetching them one
+    by one made the client the bottleneck of short tasks. Waiting polls every ``poll`` s and
+    checks every ``check_interval`` s that the cluster still has a worker, because a cluster
+    that has lost every worker would make Dask wait forever.
 
     Parameters
     ----------
     client : distributed.Client
     futures : list of distributed.Future
     on_done : callable
-        Called once per completed future, in completion order.
+        Called once per completed future, in completion order, with its result (meaningful
+        when ``future.status == "finished"``).
     no_worker_timeout : float
         Seconds (s) the cluster may have no worker at all before the wait is given up.
     check_interval, poll : float
@@ -329,7 +333,7 @@ def drain(client: Any, futures: list[Any], on_done: Callable[[Any], None], *, no
     from distributed import as_completed
 
     try:
-        queue = as_completed(futures, loop=client.loop)
+        queue = as_completed(futures, loop=client.loop, with_results=True, raise_errors=False)
         no_workers_since: float | None = None
         last_check = time.monotonic()
         while not queue.is_empty():
@@ -347,8 +351,8 @@ def drain(client: Any, futures: list[Any], on_done: Callable[[Any], None], *, no
                 elif now - no_workers_since > no_worker_timeout:
                     return False
                 continue
-            for fut in batch:
-                on_done(fut)
+            for fut, result in batch:
+                on_done(fut, result)
                 fut.release()
         return True
     finally:
@@ -483,10 +487,10 @@ def run_study(spec: StudySpec | str | os.PathLike[str], out: str | os.PathLike[s
             futures = [client.submit(_chunk_task, spec, i, marker, str(store.path.resolve()), token, version, key=k,
                                      retries=retries, pure=False) for k, i in keys.items()]
 
-            def on_done(fut: Any) -> None:
+            def on_done(fut: Any, result: Any) -> None:
                 i = keys[fut.key]
                 if fut.status == "finished":
-                    finish(i, fut.result())
+                    finish(i, result)
                 else:
                     exc = fut.exception()
                     report.failed[i] = f"{type(exc).__name__}: {exc}"

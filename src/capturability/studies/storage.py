@@ -178,7 +178,7 @@ def write_options(spec: StudySpec) -> dict[str, Any]:
 
 def chunk_table(spec: StudySpec, index: int, table: pd.DataFrame, extra: dict[str, Any] | None = None) -> pa.Table:
     """The Arrow table of one chunk with the study metadata (spec, spec hash, version, chunk, ``extra``)."""
-    t = pa.Table.from_pandas(table, preserve_index=False)
+    t = pa.Table.from_pandas(table, preserve_index=False, nthreads=1)  # no thread pool started per chunk
     meta = {"spec": spec.to_dict(), "spec_hash": spec_hash(spec), "version": package_version(), "chunk": index,
             **(extra or {})}
     return t.replace_schema_metadata({**(t.schema.metadata or {}), META_KEY: json.dumps(meta).encode()})
