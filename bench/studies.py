@@ -9,8 +9,9 @@ efficiency (ratio / 2) and Dask's overhead per chunk,
 identical. The machine's load (``os.getloadavg``) is printed with the numbers, and the
 thread CPU time per item of every run (robust to other processes on the machine: when the
 wall-time ratio is low but the CPU per item is the same in all runs, the machine was busy).
-The workers write their own chunk files (they share this machine's file system); the
-last lines (``SUMMARY``) give the ratio of each study against its target.
+The workers write their own chunk files (they share this machine's file system); this
+process gets the workers' malloc settings (``engine.tune_malloc``) for a like-for-like serial
+baseline. The last lines (``SUMMARY``) give the ratio of each study against its target.
 
     python bench/studies.py                       # 10^7-state basin, 10^5-push Monte Carlo
     python bench/studies.py --basin-states 1e6 --pushes 2000 --model point_foot
@@ -144,7 +145,11 @@ def main() -> None:
     args = ap.parse_args()
     root = Path(tempfile.mkdtemp(prefix="bench_studies_"))
     try:
-        print(f"capturability study benchmark  [{_load()}]")
+        from capturability.studies.engine import tune_malloc
+
+        tuned = tune_malloc()  # the in-process baseline allocates as the study's local workers do
+        print(f"capturability study benchmark  [{_load()}]; malloc of this process set as the workers': "
+              f"{'yes' if tuned else 'no (not glibc)'}")
         lines: list[str] = []
         if "basin" not in args.skip:
             side = max(2, round(args.basin_states ** 0.5))

@@ -45,7 +45,7 @@ from .spec import StudySpec, load_spec
 from .storage import StudyDir, package_version, spec_hash
 
 __all__ = ["SchedulerUnreachableError", "StudyFailedError", "StudyReport", "dask_client", "drain", "local_cluster",
-           "probe_scheduler", "run_study", "share_token_path"]
+           "probe_scheduler", "run_study", "share_token_path", "tune_malloc"]
 
 ENV_SCHEDULER = "DASK_SCHEDULER_ADDRESS"
 MAX_WORKERS = 512
@@ -361,20 +361,52 @@ def drain(client: Any, futures: list[Any], on_done: Callable[[Any, Any], None], 
             client.cancel(unfinished)
 
 
+#: glibc malloc settings of the study's local workers (environment variables read at process start):
+#: allocations below 32 MiB come from the heap, and up to 128 MiB of freed heap is kept instead of
+#: being returned to the system (see :func:`local_cluster`).
+MALLOC_ENV = {"MALLOC_MMAP_THRESHOLD_": str(32 << 20), "MALLOC_TRIM_THRESHOLD_": str(128 << 20)}
+
+
+def tune_malloc() -> bool:
+    """Apply :data:`MALLOC_ENV` to this process (glibc ``mallopt``); False where it does not apply.
+
+    For a process that computes chunks itself (a benchmark's in-process baseline), so that it
+    allocates as the study's workers do. Changes the process-wide allocator: not called by the
+    library on its own.
+    """
+    import ctypes
+    import ctypes.util
+
+    name = ctypes.util.find_library("c")
+    if not name:
+        return False
+    try:
+        libc = ctypes.CDLL(name)
+        m_trim_threshold, m_mmap_threshold = -1, -3  # <malloc.h>
+        return bool(libc.mallopt(m_mmap_threshold, int(MALLOC_ENV["MALLOC_MMAP_THRESHOLD_"]))
+                    and libc.mallopt(m_trim_threshold, int(MALLOC_ENV["MALLOC_TRIM_THRESHOLD_"])))
+    except (OSError, AttributeError):  # not glibc
+        return False
+
+
 def local_cluster(n_workers: int, **kwargs: Any) -> Any:
     """A :class:`distributed.LocalCluster` of ``n_workers`` single-threaded worker processes on 127.0.0.1.
 
-    Dask's nanny sets ``MALLOC_TRIM_THRESHOLD_=65536`` in its workers by default, which turns
-    every large numpy temporary into a fresh ``mmap`` (and its page faults): a 250,000-state
-    basin chunk took 0.33 CPU s with it and 0.22 CPU s without it (``bench/studies.py``
-    shape, one worker). The study's cluster does not set it.
+    The workers' allocator is set so that a chunk's large numpy temporaries (a 250,000-state
+    basin chunk: about ten arrays of 2-4 MB) reuse the memory of the previous chunk instead of
+    each being a fresh ``mmap`` whose pages fault in one by one (:data:`MALLOC_ENV`). Glibc's
+    default (a dynamic mmap threshold, trimming above 128 kB of free heap) and Dask's own
+    ``MALLOC_TRIM_THRESHOLD_=65536`` both return the memory to the system after every chunk:
+    the states of a basin chunk took 14.3 ms CPU that way and 3.6 ms with these settings, the
+    whole chunk 19 ms and 13 ms (``bench/studies.py`` shape, one process).
     """
     import dask
     from distributed import LocalCluster
 
     opts: dict[str, Any] = {"threads_per_worker": 1, "processes": True, "host": "127.0.0.1", "scheduler_port": 0,
                             "dashboard_address": None, "silence_logs": logging.ERROR, **kwargs}
-    with dask.config.set({"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}):
+    env = {f"distributed.nanny.pre-spawn-environ.{k}": v for k, v in MALLOC_ENV.items()}
+    with dask.config.set(env):
         return LocalCluster(n_workers=n_workers, **opts)
 
 
