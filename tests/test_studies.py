@@ -332,6 +332,20 @@ def test_a_dying_worker_is_retried_and_reported(serial: dict[str, pd.DataFrame],
     _same(_table(tmp_path / "c"), serial["basin"])
 
 
+def test_local_workers_keep_their_heap_between_chunks(cluster2: str) -> None:
+    """The study's local workers start with the malloc settings of engine.MALLOC_ENV (not Dask's trim-everything)."""
+    from distributed import Client
+
+    from capturability.studies.engine import MALLOC_ENV
+
+    def env() -> dict[str, str | None]:
+        return {k: os.environ.get(k) for k in MALLOC_ENV}
+
+    with Client(cluster2, timeout="10s") as c:
+        got = c.run(env)
+    assert len(got) == 2 and all(v == MALLOC_ENV for v in got.values()), got
+
+
 def test_a_worker_that_cannot_see_the_study_dir_sends_the_file(serial: dict[str, pd.DataFrame], cluster8: str,
                                                                 tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """Workers that do not read the client's token in the study directory (a remote cluster without a shared

@@ -10,7 +10,8 @@ through the library's batch API (``model.steps_to_capture(state_batch)``, states
 * **sweep** — one row per parameter point and model: d_0 … d_N and d_∞ (eq. 16–17, 26,
   45b, 47), and for given states their steps to capture and N-step capturability margins
   (m², Sec. 8). :func:`tradeoff_curve` turns a grid into the trade-off curves of Sec. 9.1.
-* **basin** — one row per grid cell and model: ``steps`` as coded by
+* **basin** — one row per grid cell and model: ``model`` (categorical), ``cell`` (the flat
+  cell number, C order of the spec's axes) and ``steps`` (int64) as coded by
   :meth:`~capturability.GaitModel.steps_to_capture` (-1 not capturable, ``INFINITE_STEPS``).
 * **monte_carlo** — one row per push, model and controller: the simulated outcome
   (:func:`~capturability.simulate`; for the ``minimum_step`` controller without parameter
