@@ -161,13 +161,14 @@ def _tmp_name(dest: Path) -> Path:
     return dest.with_name(f"{dest.name}.{uuid.uuid4().hex[:12]}.tmp")
 
 
-#: Parquet options per study kind: the basin's few-valued columns dictionary-encoded, its cell
-#: numbers (a run of integers) delta-encoded and no compression on top (a 250,000-cell chunk:
-#: about 0.1 MB, written 5x faster than with the defaults, which spend their time on
-#: dictionary-encoding every cell number and compressing the result).
+#: Parquet options per study kind. The basin's few-valued columns are dictionary-encoded, its
+#: cell numbers (a run of integers) delta-encoded, with no compression on top and no statistics
+#: of the model name (one per file): a 250,000-cell chunk is about 11 kB and took 9-12 ms CPU
+#: to write, against 1.4 MB and 50-120 ms with the defaults (which dictionary-encode every cell
+#: number, then compress) and 3 ms more with the string statistics.
 WRITE_OPTIONS: dict[str, dict[str, Any]] = {
     "basin": {"use_dictionary": ["model", "steps"], "column_encoding": {"cell": "DELTA_BINARY_PACKED"},
-              "compression": "none"},
+              "compression": "none", "write_statistics": ["cell", "steps"]},
 }
 
 
