@@ -2,11 +2,11 @@
 
 For each study, the same chunks are run (1) serially in this process without Dask, (2) on a
 local cluster of 1 worker and (3) of 2 workers (both started before the clock starts and
-warmed up, so that process start-up is reported separately). Printed: wall times, the
-2-worker / 1-worker throughput ratio (target >= 1.6 on the basin, on 2 cores), the scaling
-efficiency (ratio / 2) and Dask's overhead per chunk,
-``(wall_1worker - serial) / chunks``. The results of the three runs are checked to be
-identical. The machine's load (``os.getloadavg``) is printed with the numbers, and the
+warmed up, so that process start-up is reported separately), in ``--repeat`` interleaved
+rounds (serial, 1, 2, serial, 1, 2, ...); the shortest wall time of each is used. Printed:
+wall times, the 2-worker / 1-worker throughput ratio (target >= 1.6 on the basin, on 2
+cores), the scaling efficiency (ratio / 2) and Dask's overhead per chunk,
+``(wall_1worker - serial) / chunks``. The results of all runs are checked to be identical. The machine's load (``os.getloadavg``) is printed with the numbers, and the
 thread CPU time per item of every run (robust to other processes on the machine: when the
 wall-time ratio is low but the CPU per item is the same in all runs, the machine was busy).
 The workers write their own chunk files (they share this machine's file system); this
@@ -20,11 +20,14 @@ baseline. The last lines (``SUMMARY``) give the ratio of each study against its 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import shutil
+import statistics
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 import pandas as pd
 
@@ -45,59 +48,80 @@ def _warm() -> bool:
     return _compiled.wait("_fast_capture") is not None
 
 
-def run_three(spec: studies.StudySpec, root: Path, label: str, unit: str) -> dict[str, float]:
+def run_three(spec: studies.StudySpec, root: Path, label: str, unit: str, repeat: int = 1) -> dict[str, Any]:
+    """Serial, 1-worker and 2-worker runs of ``spec``, ``repeat`` rounds interleaved (serial, 1, 2, serial, 1, 2, ...)
+    so that a change of the machine's load hits every configuration alike; the best (shortest) wall time of each is
+    used for the ratios, as usual for benchmarks on a shared machine."""
     from distributed import Client
 
     from capturability.studies.engine import local_cluster
 
     _warm()
     chunks = studies.n_chunks(spec)
-    print(f"\n== {label}: {spec.n_items()} items x {len(spec.model.variants)} model(s), {chunks} chunks  [{_load()}]")
-    t0 = time.perf_counter()
-    rep = studies.run_study(spec, root / "serial", workers=0)
-    serial = time.perf_counter() - t0
-    rep_serial = rep.compute_time
-    cpus = {0: rep.cpu_time}
     items = spec.n_items() * (len(spec.model.variants) if isinstance(spec, studies.BasinSpec) else 1)
-    print(f"serial in-process : {serial:8.2f} s  (compute {rep.compute_time:.2f} s, write {rep.write_time:.2f} s)  "
-          f"{items / serial:12.0f} {unit}/s  [{_load()}]")
-    ref = studies.load_results(root / "serial").table
-    walls, computes, writes = {}, {}, {}
-    for n in (1, 2):
-        with local_cluster(n) as cluster, Client(cluster) as client:  # the cluster run_study would start
-            client.run(_warm)  # imports and compiled kernels loaded on every worker before the clock starts
-            t0 = time.perf_counter()
-            rep = studies.run_study(spec, root / f"w{n}", scheduler=cluster.scheduler_address)
-            walls[n] = time.perf_counter() - t0
-            computes[n] = rep.compute_time
-            writes[n] = rep.write_time
-            cpus[n] = rep.cpu_time
-            print(f"{n} worker(s)       : {walls[n]:8.2f} s  (compute {rep.compute_time:.2f} s, write {rep.write_time:.2f} s, "
-                  f"startup of the client connection {rep.startup_time:.2f} s)  {items / walls[n]:12.0f} {unit}/s  "
-                  f"(chunks on {len(set(rep.chunk_workers.values()))} worker(s), files written by the workers "
-                  f"{rep.worker_writes}, by the client {rep.client_writes})  [{_load()}]")
-        pd.testing.assert_frame_equal(studies.load_results(root / f"w{n}").table, ref, check_exact=True)
-    ratio = walls[1] / walls[2]
-    print(f"2-worker / 1-worker throughput : {ratio:5.2f}x   scaling efficiency {100 * ratio / 2:5.1f} %")
-    print(f"1-worker / serial wall time    : {walls[1] / serial:5.2f}   Dask overhead per chunk "
-          f"{1e3 * (walls[1] - serial) / chunks:7.2f} ms (against the serial run), "
-          f"{1e3 * (walls[1] - computes[1] - writes[1]) / chunks:7.2f} ms (1-worker wall time not spent computing or "
-          "writing chunk files; robust to load)")
-    print(f"compute time per item: serial {1e6 * rep_serial / spec.n_items():.2f} us, 1 worker "
-          f"{1e6 * computes[1] / spec.n_items():.2f} us (a difference means the machine's load changed)")
-    print(f"CPU time per item (thread CPU s, robust to load): serial {1e6 * cpus[0] / spec.n_items():.2f} us, 1 worker "
-          f"{1e6 * cpus[1] / spec.n_items():.2f} us, 2 workers {1e6 * cpus[2] / spec.n_items():.2f} us "
-          f"(2-worker / 1-worker CPU per item {cpus[2] / cpus[1]:.3f}: extra work of running in parallel)")
-    print("results identical across serial, 1 and 2 workers: yes")
-    return {"serial": serial, "w1": walls[1], "w2": walls[2], "ratio": ratio, "items": items, "chunks": chunks,
-            "cpu_us": {k: 1e6 * c / spec.n_items() for k, c in cpus.items()}, "load": os.getloadavg()[0]}
+    print(f"\n== {label}: {spec.n_items()} items x {len(spec.model.variants)} model(s), {chunks} chunks, "
+          f"{repeat} round(s)  [{_load()}]")
+    walls: dict[int, list[float]] = {0: [], 1: [], 2: []}
+    cpu_runs: dict[int, list[float]] = {0: [], 1: [], 2: []}
+    best: dict[int, Any] = {}
+    ref = None
+    with contextlib.ExitStack() as stack:
+        clusters = {}
+        for n in (1, 2):  # the clusters run_study would start, started and warmed up before the clock starts
+            clusters[n] = stack.enter_context(local_cluster(n))
+            with Client(clusters[n]) as client:
+                client.run(_warm)  # imports and compiled kernels loaded on every worker
+        for r in range(repeat):
+            for n in (0, 1, 2):
+                out = root / f"w{n}-{r}"
+                t0 = time.perf_counter()
+                if n == 0:
+                    rep = studies.run_study(spec, out, workers=0)
+                else:
+                    rep = studies.run_study(spec, out, scheduler=clusters[n].scheduler_address)
+                wall = time.perf_counter() - t0
+                walls[n].append(wall)
+                cpu_runs[n].append(rep.cpu_time)
+                if n not in best or wall < best[n][0]:
+                    best[n] = (wall, rep)
+                name = "serial in-process" if n == 0 else f"{n} worker(s)      "
+                where = "" if n == 0 else (f", startup of the client connection {rep.startup_time:.2f} s; chunks on "
+                                           f"{len(set(rep.chunk_workers.values()))} worker(s), files written by the "
+                                           f"workers {rep.worker_writes}, by the client {rep.client_writes}")
+                print(f"{name} : {wall:8.2f} s  (compute {rep.compute_time:.2f} s, write {rep.write_time:.2f} s, CPU "
+                      f"{1e6 * rep.cpu_time / items:.3f} us/item{where})  {items / wall:12.0f} {unit}/s  [{_load()}]")
+                table = studies.load_results(out).table
+                if ref is None:
+                    ref = table
+                else:
+                    pd.testing.assert_frame_equal(table, ref, check_exact=True)
+                shutil.rmtree(out)
+    serial, w1, w2 = (best[n][0] for n in (0, 1, 2))
+    reps = {n: best[n][1] for n in (0, 1, 2)}
+    cpus = {n: min(cpu_runs[n]) for n in (0, 1, 2)}  # the least disturbed run of each
+    ratio = w1 / w2
+    median = statistics.median(walls[1]) / statistics.median(walls[2])
+    print(f"2-worker / 1-worker throughput : {ratio:5.2f}x (best of {repeat}; medians {median:.2f}x)   scaling efficiency "
+          f"{100 * ratio / 2:5.1f} %")
+    print(f"1-worker / serial wall time    : {w1 / serial:5.2f}   Dask overhead per chunk "
+          f"{1e3 * (w1 - serial) / chunks:7.2f} ms (against the serial run), "
+          f"{1e3 * (w1 - reps[1].compute_time - reps[1].write_time) / chunks:7.2f} ms (1-worker wall time not spent "
+          "computing or writing chunk files)")
+    print(f"CPU time per item (thread CPU s of computing and writing, robust to load): serial {1e6 * cpus[0] / items:.3f} us, "
+          f"1 worker {1e6 * cpus[1] / items:.3f} us, 2 workers {1e6 * cpus[2] / items:.3f} us (2-worker / 1-worker CPU "
+          f"per item {cpus[2] / cpus[1]:.3f}: extra work of running in parallel)")
+    print(f"results identical across serial, 1 and 2 workers ({3 * repeat} runs): yes")
+    return {"serial": serial, "w1": w1, "w2": w2, "ratio": ratio, "median_ratio": median, "repeat": repeat,
+            "items": items, "chunks": chunks, "cpu_us": {k: 1e6 * c / items for k, c in cpus.items()},
+            "load": os.getloadavg()[0]}
 
 
 def summary(label: str, r: dict, target: float | None) -> str:
     """One line per study: the 2-worker / 1-worker throughput against its target, with the load and CPU per item."""
     cpu = r["cpu_us"]
     verdict = "" if target is None else f" (target >= {target:.1f}: {'MET' if r['ratio'] >= target else 'NOT MET'})"
-    return (f"SUMMARY {label}: 2-worker / 1-worker throughput {r['ratio']:.2f}x{verdict}; wall serial {r['serial']:.2f} s, "
+    return (f"SUMMARY {label}: 2-worker / 1-worker throughput {r['ratio']:.2f}x{verdict} (best of {r['repeat']} "
+            f"interleaved rounds; medians {r['median_ratio']:.2f}x); best wall serial {r['serial']:.2f} s, "
             f"1 worker {r['w1']:.2f} s, 2 workers {r['w2']:.2f} s; {r['items']} items, {r['chunks']} chunks; CPU per item "
             f"serial/1/2 workers {cpu[0]:.3f}/{cpu[1]:.3f}/{cpu[2]:.3f} us; load {r['load']:.2f} on {os.cpu_count()} CPUs "
             f"(ratio trustworthy only on an idle machine: load < 1)")
@@ -142,6 +166,7 @@ def main() -> None:
     ap.add_argument("--mc-model", default="point_foot", help="model variant of the Monte Carlo study (default point_foot)")
     ap.add_argument("--scalar-sample", type=int, default=200, help="pushes for the per-push simulate() baseline (0: skip)")
     ap.add_argument("--skip", choices=("basin", "mc"), action="append", default=[])
+    ap.add_argument("--repeat", type=int, default=3, help="interleaved rounds of serial / 1 / 2 workers (best of; default 3)")
     args = ap.parse_args()
     root = Path(tempfile.mkdtemp(prefix="bench_studies_"))
     try:
@@ -158,7 +183,7 @@ def main() -> None:
                                     "basin": {"icp_x": {"min": -0.8, "max": 0.8, "num": side},
                                               "icp_y": {"min": -0.8, "max": 0.8, "num": side}}})
             lines.append(summary("basin", run_three(basin, root / "basin", f"capture basin {side}x{side} = {side * side} "
-                                                                           f"states ({args.model})", "states"), 1.6))
+                                                                           f"states ({args.model})", "states", args.repeat), 1.6))
         if "mc" not in args.skip:
             mc_dict = {"kind": "monte_carlo", "name": "bench_mc", "seed": 1, "chunk_size": args.mc_chunk,
                        "model": {"variants": [args.mc_model]},
@@ -169,7 +194,7 @@ def main() -> None:
                 scalar_baseline(mc_dict, args.scalar_sample)
             lines.append(summary("monte carlo", run_three(mc, root / "mc", f"Monte Carlo push recovery, {int(args.pushes)} "
                                                                            f"pushes ({args.mc_model}, minimum_step, "
-                                                                           "vectorised simulator)", "pushes"), None))
+                                                                           "vectorised simulator)", "pushes", args.repeat), None))
         print()
         print("\n".join(lines))
     finally:
