@@ -342,6 +342,7 @@ def test_local_workers_keep_their_heap_between_chunks(cluster2: str) -> None:
         return {k: os.environ.get(k) for k in MALLOC_ENV}
 
     with Client(cluster2, timeout="10s") as c:
+        c.wait_for_workers(2, timeout=60)  # a worker killed by an earlier test may still be restarting
         got = c.run(env)
     assert len(got) == 2 and all(v == MALLOC_ENV for v in got.values()), got
 
