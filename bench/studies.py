@@ -6,7 +6,8 @@ warmed up, so that process start-up is reported separately), in ``--repeat`` int
 rounds (serial, 1, 2, serial, 1, 2, ...); the shortest wall time of each is used. Printed:
 wall times, the 2-worker / 1-worker throughput ratio (target >= 1.6 on the basin, on 2
 cores), the scaling efficiency (ratio / 2) and Dask's overhead per chunk,
-``(wall_1worker - serial) / chunks``. The results of all runs are checked to be identical. The machine's load (``os.getloadavg``) is printed with the numbers, and the
+``(wall_1worker - serial) / chunks``. The results of all runs are checked to be identical.
+The machine's load (``os.getloadavg``) is printed with the numbers, and the
 thread CPU time per item of every run (robust to other processes on the machine: when the
 wall-time ratio is low but the CPU per item is the same in all runs, the machine was busy).
 The workers write their own chunk files (they share this machine's file system); this
