@@ -359,6 +359,23 @@ def test_a_worker_that_cannot_see_the_study_dir_sends_the_file(serial: dict[str,
     _same(_table(tmp_path / "f"), serial["basin"])
 
 
+def test_a_worker_written_file_that_does_not_appear_fails_the_chunk(cluster8: str, tmp_path: Path,
+                                                                     monkeypatch: pytest.MonkeyPatch) -> None:
+    """A worker that says it wrote the chunk file, which the client cannot find (after waiting for a network file
+    system's caches): the chunk is failed with a message naming the file, nothing is counted as computed."""
+    import functools
+
+    from capturability.studies import engine
+    from capturability.studies.storage import StudyDir
+
+    monkeypatch.setattr(StudyDir, "write_chunk", lambda self, spec, index, table, extra=None: self.chunk_path(index))
+    monkeypatch.setattr(engine, "_appears", functools.partial(engine._appears, wait=0.1))
+    with pytest.raises(studies.StudyFailedError, match="not in .* as seen from here") as info:
+        studies.run_study(spec_from_dict(MC_SMALL), tmp_path / "g", scheduler=cluster8)
+    rep = info.value.report
+    assert sorted(rep.failed) == list(range(rep.n_chunks)) and not rep.computed
+
+
 def test_chunk_task_writes_only_where_it_reads_the_token(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     import pyarrow.parquet as pq
 

@@ -146,6 +146,17 @@ def _sees_study_dir(out: str | None, token: str | None) -> bool:
         return False
 
 
+def _appears(path: Path, wait: float = 2.0) -> bool:
+    """Whether ``path`` is a file, allowing ``wait`` s for a network file system's caches to show
+    a file that another machine has just created."""
+    deadline = time.monotonic() + wait
+    while not path.is_file():
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(0.05)
+    return True
+
+
 def _chunk_task(spec: StudySpec, index: int, crash_marker: str | None = None, out: str | None = None,
                 token: str | None = None, version: str | None = None) -> dict[str, Any]:
     """Run one chunk on a worker and store it; returns a small dict of what was done.
@@ -485,7 +496,7 @@ def run_study(spec: StudySpec | str | os.PathLike[str], out: str | os.PathLike[s
         if res.get("data") is not None:
             store.write_chunk_bytes(index, res["data"])
             report.client_writes += 1
-        elif not store.chunk_path(index).is_file():
+        elif not _appears(store.chunk_path(index)):
             report.failed[index] = (f"the worker wrote {res.get('path')}, which is not in {store.chunks} as seen "
                                     "from here")
             return
