@@ -20,6 +20,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as hst
 from scipy.optimize import brentq
 
 from capturability import cli, presets, studies
@@ -262,9 +264,26 @@ def test_results_identical_for_1_2_and_8_workers_and_in_process(serial: dict[str
         for name, d in (("basin", BASIN), ("mc", MC_SMALL)):
             rep = studies.run_study(spec_from_dict(d), tmp_path / f"{name}{n}", scheduler=address)
             assert rep.workers == n and len(rep.computed) == rep.n_chunks
+            assert rep.worker_writes == rep.n_chunks and rep.client_writes == 0  # they share tmp_path with us
+            assert not list((tmp_path / f"{name}{n}" / "chunks").glob(".share-*"))  # the token file is removed
             _same(_table(tmp_path / f"{name}{n}"), serial[name])
             if name == "basin":  # the chunks were spread over the workers (25 chunks)
                 assert len(set(rep.chunk_workers.values())) >= min(n, 3), rep.chunk_workers
+
+
+def _wait_idle(address: str, timeout: float = 30.0) -> None:
+    """Wait until no worker of the cluster at ``address`` holds a task (a cancelled chunk that was running
+    goes on until it is done: the scheduler forgets it first, its worker when it finishes)."""
+    from distributed import Client
+
+    def n_tasks(dask_worker: Any) -> int:
+        return len(dask_worker.state.tasks)
+
+    deadline = time.monotonic() + timeout
+    with Client(address, timeout="10s") as c:
+        while sum(c.run(n_tasks).values()):
+            assert time.monotonic() < deadline, "the cluster did not become idle"
+            time.sleep(0.05)
 
 
 def test_interrupted_study_resumes_to_the_same_result(serial: dict[str, pd.DataFrame], cluster2: str, tmp_path: Path) -> None:
@@ -279,6 +298,7 @@ def test_interrupted_study_resumes_to_the_same_result(serial: dict[str, pd.DataF
 
     with pytest.raises(KeyboardInterrupt):
         studies.run_study(spec_from_dict(BASIN), out, scheduler=cluster2, progress=stop_after_three)
+    _wait_idle(cluster2)  # a chunk already running when the client stopped still writes its (complete) file
     n_files = len(list((out / "chunks").glob("chunk-*.parquet")))
     total = studies.n_chunks(spec_from_dict(BASIN))
     assert 3 <= n_files < total
@@ -310,6 +330,139 @@ def test_a_dying_worker_is_retried_and_reported(serial: dict[str, pd.DataFrame],
     assert rep.worker_deaths and "died while running chunk" in rep.worker_deaths[0]
     assert not rep.failed
     _same(_table(tmp_path / "c"), serial["basin"])
+
+
+def test_local_workers_keep_their_heap_between_chunks(cluster2: str) -> None:
+    """The study's local workers start with the malloc settings of engine.MALLOC_ENV (not Dask's trim-everything)."""
+    from distributed import Client
+
+    from capturability.studies.engine import MALLOC_ENV
+
+    def env() -> dict[str, str | None]:
+        return {k: os.environ.get(k) for k in MALLOC_ENV}
+
+    with Client(cluster2, timeout="10s") as c:
+        c.wait_for_workers(2, timeout=60)  # a worker killed by an earlier test may still be restarting
+        got = c.run(env)
+    assert len(got) == 2 and all(v == MALLOC_ENV for v in got.values()), got
+
+
+def test_a_worker_that_cannot_see_the_study_dir_sends_the_file(serial: dict[str, pd.DataFrame], cluster8: str,
+                                                                tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Workers that do not read the client's token in the study directory (a remote cluster without a shared
+    file system: here the in-process workers of cluster8, told so) send the encoded file; the client writes it."""
+    from capturability.studies import engine
+
+    monkeypatch.setattr(engine, "_sees_study_dir", lambda out, token: False)
+    rep = studies.run_study(spec_from_dict(BASIN), tmp_path / "f", scheduler=cluster8)
+    assert rep.client_writes == rep.n_chunks and rep.worker_writes == 0 and not rep.failed
+    _same(_table(tmp_path / "f"), serial["basin"])
+
+
+def test_a_worker_written_file_that_does_not_appear_fails_the_chunk(cluster8: str, tmp_path: Path,
+                                                                     monkeypatch: pytest.MonkeyPatch) -> None:
+    """A worker that says it wrote the chunk file, which the client cannot find (after waiting for a network file
+    system's caches): the chunk is failed with a message naming the file, nothing is counted as computed."""
+    import functools
+
+    from capturability.studies import engine
+    from capturability.studies.storage import StudyDir
+
+    monkeypatch.setattr(StudyDir, "write_chunk", lambda self, spec, index, table, extra=None: self.chunk_path(index))
+    monkeypatch.setattr(engine, "_appears", functools.partial(engine._appears, wait=0.1))
+    with pytest.raises(studies.StudyFailedError, match="not in .* as seen from here") as info:
+        studies.run_study(spec_from_dict(MC_SMALL), tmp_path / "g", scheduler=cluster8)
+    rep = info.value.report
+    assert sorted(rep.failed) == list(range(rep.n_chunks)) and not rep.computed
+
+
+def test_chunk_task_writes_only_where_it_reads_the_token(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import pyarrow.parquet as pq
+
+    from capturability.studies import engine
+    from capturability.studies.storage import StudyDir
+
+    spec = spec_from_dict(BASIN)
+    store = StudyDir(tmp_path / "t")
+    store.prepare(spec, studies.n_chunks(spec))
+    out = str(store.path.resolve())
+    ref = studies.run_chunk(spec, 4)
+    # no token file (another machine's directory of the same name): the file comes back as bytes
+    res = engine._chunk_task(spec, 4, None, out, "0" * 32)
+    assert res["path"] is None and isinstance(res["data"], bytes) and not store.chunk_path(4).exists()
+    store.write_chunk_bytes(4, res["data"])
+    back = pq.read_table(store.chunk_path(4))
+    _same(back.to_pandas(), ref)
+    assert json.loads(back.schema.metadata[b"capturability.study"])["chunk"] == 4
+    store.chunk_path(4).unlink()
+    # a token file with other contents does not count either
+    engine.share_token_path(out, "a" * 32).write_text("b" * 32)
+    assert engine._chunk_task(spec, 4, None, out, "a" * 32)["data"] is not None
+    # the token read there: the worker writes the file itself and returns no rows
+    engine.share_token_path(out, "c" * 32).write_text("c" * 32)
+    res = engine._chunk_task(spec, 4, None, out, "c" * 32)
+    assert res["data"] is None and res["path"] == str(store.chunk_path(4)) and res["rows"] == len(ref)
+    _same(pq.read_table(store.chunk_path(4)).to_pandas(), ref)
+    assert store.done_chunks(spec) == {4}
+    # a worker of another version computes and writes nothing
+    store.chunk_path(4).unlink()
+    res = engine._chunk_task(spec, 4, None, out, "c" * 32, "0.0.0-other")
+    assert res["data"] is None and res["path"] is None and "rows" not in res and not store.chunk_path(4).exists()
+    # the token read but the directory not writable (e.g. a read-only mount): the file comes back as bytes
+
+    def refuse(*args: Any, **kwargs: Any) -> Path:
+        raise PermissionError(13, "Permission denied")
+
+    monkeypatch.setattr(StudyDir, "write_chunk", refuse)
+    res = engine._chunk_task(spec, 4, None, out, "c" * 32)
+    assert isinstance(res["data"], bytes) and "PermissionError" in res["write_error"] and not store.chunk_path(4).exists()
+
+
+@pytest.mark.parametrize("foot_yaw", ["toward_icp", 0.4])
+def test_basin_cells_with_velocity_axes_are_the_states_of_the_spec(foot_yaw: Any) -> None:
+    """Every cell of a basin over ICP x, CoM velocity, CoM y and time since the step, built one by one from the
+    spec's definition (CoM = ICP - v / omega0, yaw toward the ICP by the foot's optimal_yaw), has the chunk's steps."""
+    from capturability import State
+
+    d = {"kind": "basin", "name": "v", "chunk_size": 7, "model": {"variants": ["point_foot", "finite_foot"]},
+         "basin": {"icp_x": {"min": -0.3, "max": 0.5, "num": 4}, "com_vx": [-0.4, 0.0, 0.5], "com_vy": [0.2],
+                   "com_y": {"min": -0.1, "max": 0.2, "num": 3}, "time_since_step": [0.0, 0.3], "foot_yaw": foot_yaw}}
+    spec = spec_from_dict(d)
+    t = pd.concat([studies.run_chunk(spec, i) for i in range(studies.n_chunks(spec))], ignore_index=True)
+    grids = {a: r.grid() for a, r in spec.axes.items()}
+    for m in spec.model.models():
+        sub = t[t["model"] == m.name]
+        assert sorted(sub["cell"]) == list(range(spec.n_items()))
+        for cell, steps in zip(sub["cell"], sub["steps"], strict=True):
+            idx = dict(zip(grids, np.unravel_index(int(cell), spec.shape()), strict=True))
+            v = {a: float(g[idx[a]]) for a, g in grids.items()}
+            com = (v["icp_x"] - v["com_vx"] / m.omega0, v["com_y"])
+            icp = (com[0] + v["com_vx"] / m.omega0, com[1] + v["com_vy"] / m.omega0)
+            yaw = float(m.foot.optimal_yaw(math.atan2(icp[1], icp[0]))) if foot_yaw == "toward_icp" and m.foot_or_none else (
+                0.4 if foot_yaw != "toward_icp" else 0.0)
+            s = State(com=com, com_velocity=(v["com_vx"], v["com_vy"]), foot_yaw=yaw, time_since_step=v["time_since_step"])
+            want = m.steps_to_capture(s)
+            code = NOT_CAPTURABLE if want is None else INFINITE_STEPS if want == math.inf else int(want)
+            assert steps == code, (m.name, cell, v)
+    # flat cell numbers (not a run) give the same states as the run
+    m = spec.model.models()[1]
+    a, b = kinds.basin_states(spec, m, range(3, 40)), kinds.basin_states(spec, m, np.arange(3, 40))
+    for f in ("com", "com_velocity", "foot_yaw", "time_since_step"):
+        assert np.array_equal(np.broadcast_to(getattr(a, f), getattr(b, f).shape), getattr(b, f))
+
+
+@settings(max_examples=200, deadline=None)
+@given(shape=hst.lists(hst.integers(1, 7), min_size=1, max_size=4), data=hst.data())
+def test_grid_values_are_the_unravelled_grid(shape: list[int], data: Any) -> None:
+    """kinds.grid_values (blocks and tiles) against numpy.unravel_index, for every run of cells (edges included)."""
+    grids = [np.linspace(-1.0, 1.0, m) + 0.01 * k for k, m in enumerate(shape)]
+    total = math.prod(shape)
+    start = data.draw(hst.integers(0, total - 1))
+    stop = data.draw(hst.integers(start + 1, total))
+    got = kinds.grid_values(grids, start, stop)
+    ref = np.unravel_index(np.arange(start, stop), shape)
+    for g, v, i in zip(grids, got, ref, strict=True):
+        assert np.array_equal(v, g[i])
 
 
 def _free_port() -> int:
