@@ -21,6 +21,7 @@ import io
 import json
 import logging
 import math
+import os
 import time
 import weakref
 from typing import Any, cast
@@ -58,6 +59,9 @@ MAX_MESSAGE_CHARS = 400
 MAX_FILE_BYTES = MAX_JSON_CHARS
 #: Frames are skipped while more than this many bytes wait to be sent to the session's browser.
 MAX_BACKLOG_BYTES = 64_000
+#: ``CAPTURABILITY_GUI_TIMING=1``: every redraw message carries the server's timestamps (epoch ms: input handled,
+#: redraw started, message built), which the page keeps in ``window.__cap_timing`` with its own (bench/gui.py).
+TIMING = os.environ.get("CAPTURABILITY_GUI_TIMING", "") == "1"
 def _legend_html() -> str:
     """The plot's legend as static HTML beside the canvas.
 
@@ -120,6 +124,7 @@ attach();
 #: JSON text (parsed, never evaluated) and plain numbers; the panel texts are the server's own markup, with
 #: any user-supplied text in them escaped (see ``_info_html``).
 FRAME_JS = """
+const t_recv = performance.now();
 const col = (frame.data instanceof Map) ? frame.data.get("json") : frame.data.json;
 const text = (col != null && col.length) ? col[0] : "";
 if (!text) return;
@@ -130,6 +135,10 @@ for (const name of Object.keys(tx)) { const m = texts[name]; if (m != null) m.se
 const st = msg.stream || {};
 for (const name of Object.keys(st)) {
   const m = sources[name]; if (m != null) m.stream_to(m.properties.data, st[name], msg.rollover, {sync: false});
+}
+if (msg.ts) {  // timing mode only (CAPTURABILITY_GUI_TIMING=1): the page's receive and apply times next to the server's
+  const rec = {ts: msg.ts, seq: msg.seq, recv: performance.timeOrigin + t_recv, applied: performance.timeOrigin + performance.now()};
+  (window.__cap_timing = window.__cap_timing || []).push(rec);
 }
 """
 #: Chord tolerance of the drawn regions, in screen pixels of the current view (rounded down to a power of 2 in m).
@@ -325,6 +334,7 @@ class ExplorerApp:
         self.running = False
         self.doc: Any = pn.state.curdoc if (pn.state.curdoc is not None and pn.state.curdoc.session_context is not None) else None
         self._pending: dict[str, bool] | None = None  # a redraw waiting for the next tick (coalesced)
+        self._t_req = self._t_flush = 0.0  # epoch s: the first input of the pending redraw, its start (timing mode)
         self.redraws = 0
         self.skipped_frames = 0
         self._last_tick = 0.0
@@ -774,6 +784,7 @@ class ExplorerApp:
         if self._pending is not None or self._backlog() > MAX_BACKLOG_BYTES:
             self.skipped_frames += 1  # the last frame is not out yet: skip this one (the next advances by the elapsed time)
             return
+        self._t_req = self._t_flush = time.time()
         dt = min(now - self._last_tick, MAX_FRAME_DT_S) * float(self.ex.options.speed)
         self._last_tick = now
         try:
@@ -981,6 +992,7 @@ class ExplorerApp:
             self._pending["panes"] |= panes
             return
         self._pending = {"url": update_url, "panes": panes}
+        self._t_req = time.time()
         # scheduled on the IO loop itself: a Bokeh next-tick callback added while Panel holds the document
         # (during a widget event) can be dropped with the held events
         from tornado.ioloop import IOLoop
@@ -1008,6 +1020,7 @@ class ExplorerApp:
         want, self._pending = self._pending, None
         if want is None:
             return
+        self._t_flush = time.time()
         try:
             with set_curdoc(self.doc):
                 self._draw(want["url"], want["panes"])
@@ -1119,6 +1132,9 @@ class ExplorerApp:
         if stream:
             msg["stream"] = stream
             msg["rollover"] = TRAIL_MAX
+        if TIMING:
+            msg["ts"] = [self._t_req * 1000.0, self._t_flush * 1000.0, time.time() * 1000.0]
+            msg["seq"] = self.frames_sent + 1
         try:
             payload = json.dumps(msg, separators=(",", ":"), allow_nan=False)
         except ValueError:  # a non-finite number (a state far out): JSON has no NaN, the browser reads null

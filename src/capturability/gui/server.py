@@ -15,6 +15,12 @@ Panel's ``Location`` is off too (``location=False``): it parses the page's URL i
 (integers without a size bound: a 5000-digit value was an HTTP 500). The explorer reads
 the query through :meth:`Explorer.from_query` (bounded, typed errors) and keeps the
 address bar up to date in the browser.
+
+Every websocket is switched to ``TCP_NODELAY`` (:func:`no_delay`). Tornado leaves Nagle's algorithm on
+for a websocket once its HTTP upgrade is done, and Bokeh sends each message as several websocket
+frames (header, metadata, content): with Nagle on, the frames after the first wait for the
+browser's acknowledgement of the first, which a delayed ACK holds back for up to 40 ms on Linux.
+``CAPTURABILITY_GUI_NAGLE=1`` keeps Nagle on (for bench/gui.py's comparison).
 """
 
 from __future__ import annotations
@@ -23,7 +29,7 @@ import os
 import sys
 from typing import Any
 
-__all__ = ["DEFAULT_HOST", "DEFAULT_PORT", "free_port", "serve", "url_for"]
+__all__ = ["DEFAULT_HOST", "DEFAULT_PORT", "free_port", "no_delay", "serve", "url_for"]
 
 DEFAULT_HOST = "127.0.0.1"
 DEFAULT_PORT = 5006
@@ -45,6 +51,21 @@ def url_for(host: str, port: int) -> str:
     if ":" in shown and not shown.startswith("["):
         shown = f"[{shown}]"
     return f"http://{shown}:{port}/{APP_PATH}"
+
+
+def no_delay(server: Any) -> None:
+    """Set ``TCP_NODELAY`` on every websocket the Bokeh ``server`` accepts from now on (see the module docstring)."""
+    tornado_app = server._tornado
+    opened = tornado_app.new_connection
+
+    def new_connection(protocol: Any, socket: Any, *args: Any, **kwargs: Any) -> Any:
+        try:
+            socket.set_nodelay(True)
+        except Exception:  # the socket closed meanwhile: nothing to speed up
+            pass
+        return opened(protocol, socket, *args, **kwargs)
+
+    tornado_app.new_connection = new_connection
 
 
 def _configure() -> Any:
@@ -93,6 +114,8 @@ def serve(port: int = DEFAULT_PORT, host: str = DEFAULT_HOST, open_browser: bool
     server = pn.serve({APP_PATH: create_app}, port=port, address=host, show=False, start=False,
                       websocket_origin=origins, title="capturability explorer", num_procs=num_procs, verbose=False, location=False,
                       check_unused_sessions=5000, unused_session_lifetime=30000)
+    if os.environ.get("CAPTURABILITY_GUI_NAGLE", "") != "1":
+        no_delay(server)
     url = url_for(host, port)
     if not quiet:
         print(f"capturability explorer running at {url}", flush=True)
