@@ -55,19 +55,73 @@ def percentile(xs: list[float], q: float) -> float:
     return s[lo] + (s[hi] - s[lo]) * (k - lo)
 
 
-def measure_latency(page: Any, cls: str, n: int, watch: str = "region_inf") -> list[float]:
-    """Click the element ``cls`` n times; ms from the click to the frame after ``watch`` changed."""
+#: JavaScript (bench only): the page's own clock for each leg. ``window.__in``: epoch ms of every click event
+#: (capture phase, so before any widget sees it); ``window.__paint``: end of every repaint of the plot's canvas
+#: (BokehJS ``PlotView.repaint``, which its 60 Hz throttle calls in an animation frame); ``window.__chg[name]``:
+#: epoch ms of each change of a watched source. ``window.__cap_timing`` (filled by the app's frame code in timing
+#: mode): per redraw message, the server's stamps and the page's receive / applied times.
+JS_PROBE = """(names) => { const o = performance.timeOrigin; const now = () => o + performance.now();
+  window.__in = []; window.__paint = []; window.__chg = {}; window.__cap_timing = window.__cap_timing || [];
+  window.addEventListener('click', () => window.__in.push(now()), true);
+  const doc = Bokeh.documents[0]; const v = Bokeh.index.find_one(doc.get_model_by_name('plot'));
+  const rp = v.repaint.bind(v); v.repaint = () => { rp(); window.__paint.push(now()); };
+  for (const name of names) { const s = doc.get_model_by_name(name); window.__chg[name] = [];
+    const bump = () => window.__chg[name].push(now());
+    s.connect(s.properties.data.change, bump); s.connect(s.streaming, bump); s.connect(s.patching, bump); } }"""
+JS_CLEAR = "() => { window.__in.length = 0; window.__paint.length = 0; window.__cap_timing.length = 0; " \
+           "for (const k of Object.keys(window.__chg)) window.__chg[k].length = 0; }"
+#: JavaScript: done when the watched source changed after a click and the canvas was repainted after that change.
+JS_DONE = """(w) => window.__in.length > 0 && window.__chg[w].length > 0 && window.__chg[w][0] >= window.__in[0]
+  && window.__paint.some((t) => t >= window.__chg[w][0])"""
+JS_RESULT = """(w) => ({click: window.__in[0], change: window.__chg[w][0],
+  paint: window.__paint.find((t) => t >= window.__chg[w][0]), timing: window.__cap_timing.slice()})"""
+
+#: The legs of one interaction, in order (ms each; see :func:`legs_of`).
+LEGS = ("click -> server input handler", "server: handler -> redraw starts", "server: redraw (regions, message)",
+        "message built -> applied in the page", "page: applying it", "applied -> canvas repainted")
+
+
+def legs_of(r: dict[str, Any]) -> tuple[float, ...] | None:
+    """The legs of an interaction from the page's and the server's stamps (same clock: loopback, one machine)."""
+    recs = [t for t in r["timing"] if t["applied"] <= r["paint"] + 1e-6]
+    if not recs:
+        return None
+    t = recs[0]
+    t_in, t_flush, t_built = t["ts"]
+    return (t_in - r["click"], t_flush - t_in, t_built - t_flush, t["recv"] - t_built, t["applied"] - t["recv"],
+            r["paint"] - t["applied"])
+
+
+def measure_latency(page: Any, cls: str, n: int, watch: str = "region_inf",
+                    legs: list[tuple[float, ...]] | None = None) -> list[float]:
+    """Click the element ``cls`` n times; ms from the click event in the page to the canvas repainted with the change.
+
+    Both ends are the page's clock (the click listener and BokehJS's repaint), so the driver's own round trips
+    (Playwright -> Chromium) are not counted. ``legs``: appended the legs of each (timing mode).
+    """
     x, y = page.evaluate(JS_BUTTON_CENTER, cls)
     out = []
     for _ in range(n):
-        before = page.evaluate(f"() => window.__changes['{watch}']")
-        t0 = page.evaluate("() => performance.now()")
+        page.wait_for_timeout(60)  # let the previous interaction's follow-up messages (address bar) settle
+        page.evaluate(JS_CLEAR)
         page.mouse.click(x, y)
-        page.wait_for_function(f"([w, b]) => window.__changes[w] > b && window.__changed_at[w] !== undefined "
-                               f"&& window.__changed_at[w] > {t0}", arg=[watch, before], timeout=10_000)
-        t1 = page.evaluate(f"() => window.__changed_at['{watch}']")
-        out.append(float(t1) - float(t0))
+        page.wait_for_function(JS_DONE, arg=watch, timeout=20_000)
+        r = page.evaluate(JS_RESULT, watch)
+        out.append(float(r["paint"]) - float(r["click"]))
+        if legs is not None:
+            lg = legs_of(r)
+            if lg is not None:
+                legs.append(lg)
     return out
+
+
+def print_legs(legs: list[tuple[float, ...]], indent: str = "  ") -> None:
+    if not legs:
+        return
+    cols = list(zip(*legs, strict=True))
+    print(f"{indent}where the time goes ({len(legs)} interactions; p50 / p95 ms; page and server stamps, one clock):")
+    for name, col in zip(LEGS, cols, strict=True):
+        print(f"{indent}  {name:38s} {percentile(list(col), 0.5):6.1f} / {percentile(list(col), 0.95):6.1f}")
 
 
 JS_WATCH_TEXT = """(names) => { window.__changes = window.__changes || {}; window.__changed_at = window.__changed_at || {};
@@ -95,37 +149,11 @@ def measure_baseline(page: Any, n: int) -> list[float]:
         field.press("Enter")
         page.wait_for_timeout(100)
         before = page.evaluate("() => window.__changes['cap-error']")
-        t0 = page.evaluate("() => performance.now()")
+        page.evaluate(JS_CLEAR)
         page.mouse.click(x, y)
-        page.wait_for_function(f"(b) => window.__changes['cap-error'] > b && window.__changed_at['cap-error'] > {t0}",
-                               arg=before, timeout=10_000)
-        out.append(float(page.evaluate("() => window.__changed_at['cap-error']")) - float(t0))
-    return out
-
-
-def breakdown(page: Any, n: int, frames: list[tuple[str, float, int]], watch: str = "region_inf") -> list[tuple[float, float, float]]:
-    """Pushes: (click -> event sent, event sent -> redraw message received, received -> painted), ms each.
-
-    ``frames``: the page's websocket frames (direction, epoch ms, size), appended by a listener.
-    """
-    origin = float(page.evaluate("() => performance.timeOrigin"))
-    x, y = page.evaluate(JS_BUTTON_CENTER, ".cap-push")
-    out = []
-    for _ in range(n):
-        page.wait_for_timeout(200)
-        frames.clear()
-        before = page.evaluate(f"() => window.__changes['{watch}']")
-        t0 = time.time() * 1000
-        page.mouse.click(x, y)
-        page.wait_for_function(f"(b) => window.__changes['{watch}'] > b && window.__changed_at['{watch}'] !== undefined", arg=before)
-        page.wait_for_timeout(100)  # the driver's websocket events arrive asynchronously
-        painted = origin + float(page.evaluate(f"() => window.__changed_at['{watch}']"))
-        sent = [f for f in frames if f[0] == "sent"]
-        recv = [f for f in frames if f[0] == "recv" and f[1] <= painted + 5]
-        if not sent or not recv:
-            continue
-        msg = max(recv, key=lambda f: f[2])  # the redraw message is the largest frame
-        out.append((sent[0][1] - t0, msg[1] - sent[0][1], painted - msg[1]))
+        page.wait_for_function("(b) => window.__in.length > 0 && window.__changes['cap-error'] > b "
+                               "&& window.__changed_at['cap-error'] > window.__in[0] - performance.timeOrigin", arg=before, timeout=20_000)
+        out.append(float(page.evaluate("() => window.__changed_at['cap-error'] + performance.timeOrigin - window.__in[0]")))
     return out
 
 
@@ -225,6 +253,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seconds", type=float, default=4.0, help="animation time measured (default: %(default)s s)")
     ap.add_argument("--sessions", type=int, default=0, help="multi-session mode: other sessions open (e.g. 20)")
     ap.add_argument("--animating", type=int, default=5, help="multi-session mode: of them animating (default: %(default)s)")
+    ap.add_argument("--nagle", action="store_true", help="keep Nagle's algorithm on the websockets (the old default, to compare)")
     ap.add_argument("--discard-wait", type=float, default=45.0,
                     help="multi-session mode: wait for the server to discard closed sessions (default: %(default)s s)")
     args = ap.parse_args(argv)
@@ -232,6 +261,9 @@ def main(argv: list[str] | None = None) -> int:
         print("bench/gui.py: /usr/bin/chromium is missing (make system-deps)", file=sys.stderr)
         return 2
     print(f"load average at start: {load_average()}")
+    os.environ["CAPTURABILITY_GUI_TIMING"] = "1"  # the server stamps its redraw messages (a few bytes each)
+    if args.nagle:
+        os.environ["CAPTURABILITY_GUI_NAGLE"] = "1"
     if args.sessions > 0:
         return multi_session(args)
     from playwright.sync_api import sync_playwright
@@ -244,47 +276,38 @@ def main(argv: list[str] | None = None) -> int:
         ctx.route("**/*", lambda r: r.continue_() if gh.is_loopback(r.request.url) else r.abort())
         page = ctx.new_page()
         page.set_default_navigation_timeout(180_000)  # a fresh server's first page loads its compiled kernels
-        ws_frames: list[tuple[str, float, int]] = []
-
-        def on_ws(ws: Any) -> None:
-            ws.on("framesent", lambda p: ws_frames.append(("sent", time.time() * 1000, len(p))))
-            ws.on("framereceived", lambda p: ws_frames.append(("recv", time.time() * 1000, len(p))))
-
-        page.on("websocket", on_ws)
         page.goto(url + "?preset=anthropomorphic&model=reaction_mass")
         gh.wait_ready(page)
-        page.evaluate(gh.JS_WATCH, ["region_inf", "region_1", "com"])
+        page.evaluate(JS_PROBE, ["region_inf", "com"])
         # a push, then a reset (both redraw the regions), so that the state stays bounded
         page.locator(".cap-push-mag input").fill("5")
         page.locator(".cap-push-mag input").press("Enter")
-        measure_latency(page, ".cap-push", 2)  # warm up
+        measure_latency(page, ".cap-push", 2)  # warm up (every model kind once: their kernels load on first use)
         measure_latency(page, ".cap-reset", 1)
+        measure_latency(page, ".cap-foot", 4)
         lat_push: list[float] = []
         lat_reset: list[float] = []
+        legs: list[tuple[float, ...]] = []
         c0 = cpu_seconds(pid)
         for _ in range(args.interactions):
-            lat_push += measure_latency(page, ".cap-push", 1)
-            lat_reset += measure_latency(page, ".cap-reset", 1)
+            lat_push += measure_latency(page, ".cap-push", 1, legs=legs)
+            lat_reset += measure_latency(page, ".cap-reset", 1, legs=legs)
         c1 = cpu_seconds(pid)
-        lat_model = measure_latency(page, ".cap-foot", args.interactions)
+        lat_model = measure_latency(page, ".cap-foot", args.interactions, legs=legs)
         c2 = cpu_seconds(pid)
         allv = lat_push + lat_reset + lat_model
         load = load_average()
-        print(f"interaction -> redrawn regions ({len(allv)} interactions: {len(lat_push)} pushes, {len(lat_reset)} resets, "
-              f"{len(lat_model)} model switches; load average {load})")
+        print(f"interaction -> redrawn regions, from the click event in the page to the canvas repainted with the new "
+              f"regions ({len(allv)} interactions: {len(lat_push)} pushes, {len(lat_reset)} resets, {len(lat_model)} model "
+              f"switches; {'Nagle on (CAPTURABILITY_GUI_NAGLE=1)' if args.nagle else 'TCP_NODELAY'}; load average {load})")
         for name, xs in (("push", lat_push), ("reset", lat_reset), ("model switch", lat_model), ("all", allv)):
             print(f"  {name:13s} p50 {percentile(xs, 0.5):7.1f} ms   p95 {percentile(xs, 0.95):7.1f} ms   max {max(xs):7.1f} ms")
         p95 = percentile(allv, 0.95)
         print(f"  p95 / target (50 ms) = {p95 / 50:.2f}  ({'met' if p95 <= 50 else 'NOT met'})")
         cpu_pr = (c1 - c0) * 1000 / (2 * args.interactions)
         cpu_model = (c2 - c1) * 1000 / args.interactions
-        print(f"  server CPU time per interaction: push/reset {cpu_pr:.1f} ms, model switch {cpu_model:.1f} ms")
-        parts = breakdown(page, max(5, args.interactions // 2), ws_frames)
-        if parts:
-            cols = list(zip(*parts, strict=True))
-            print(f"  where a push's time goes (p50 of {len(parts)}): browser until the click event is sent {percentile(list(cols[0]), 0.5):.0f} ms, "
-                  f"server + network until the redraw message arrives {percentile(list(cols[1]), 0.5):.0f} ms, "
-                  f"browser until it is painted {percentile(list(cols[2]), 0.5):.0f} ms")
+        print(f"  server CPU time per interaction (/proc): push/reset {cpu_pr:.1f} ms, model switch {cpu_model:.1f} ms")
+        print_legs(legs)
         base = measure_baseline(page, max(5, args.interactions // 2))
         b50 = percentile(base, 0.5)
         print(f"  baseline (trivial round trip: a refused parameter -> message shown, {len(base)}): p50 {b50:.1f} ms   "
@@ -296,27 +319,40 @@ def main(argv: list[str] | None = None) -> int:
         page.goto(url + "?preset=paper_figures&model=reaction_mass")
         gh.wait_ready(page)
         page.locator(".cap-auto input").set_checked(True)
-        page.evaluate("() => { window.__frames = []; const s = Bokeh.documents[0].get_model_by_name('com');"
-                      "s.connect(s.properties.data.change, () => requestAnimationFrame((t) => window.__frames.push(t))); }")
+        page.evaluate(JS_PROBE, ["com"])
         page.locator(".cap-start button").click()
+        page.wait_for_timeout(300)
+        page.evaluate(JS_CLEAR)
         t_start = time.perf_counter()
         c0 = cpu_seconds(pid)
         page.wait_for_timeout(int(args.seconds * 1000))
         c1 = cpu_seconds(pid)
-        frames = page.evaluate("() => window.__frames")
+        r = page.evaluate("() => ({chg: window.__chg.com.slice(), paint: window.__paint.slice(), timing: window.__cap_timing.slice()})")
         page.locator(".cap-start button").click()
         wall = time.perf_counter() - t_start
-        updates = [f for f in frames if f - frames[0] <= args.seconds * 1000] if frames else []
-        # updates that land in the same animation frame are displayed once: count distinct frames
-        frames = sorted(set(updates))
-        span = (frames[-1] - frames[0]) / 1000 if len(frames) > 1 else float("nan")
-        fps = (len(frames) - 1) / span if len(frames) > 1 else 0.0
-        gaps = [b - a for a, b in zip(frames[:-1], frames[1:], strict=True)]
-        print(f"animation: {len(updates)} state updates, {len(frames)} distinct displayed frames in {span:.2f} s "
+        # a displayed frame: a repaint of the canvas after at least one new state (CoM) arrived since the last one
+        shown: list[float] = []
+        k = 0
+        chg = sorted(r["chg"])
+        for t in sorted(r["paint"]):
+            if k < len(chg) and chg[k] <= t:
+                shown.append(t)
+                while k < len(chg) and chg[k] <= t:
+                    k += 1
+        span = (shown[-1] - shown[0]) / 1000 if len(shown) > 1 else float("nan")
+        fps = (len(shown) - 1) / span if len(shown) > 1 else 0.0
+        gaps = [b - a for a, b in zip(shown[:-1], shown[1:], strict=True)]
+        print(f"animation: {len(chg)} state updates, {len(shown)} repaints showing a new state in {span:.2f} s "
               f"(wall {wall:.2f} s): {fps:.1f} frames/s"
               + (f", frame interval p50 {percentile(gaps, 0.5):.1f} ms p95 {percentile(gaps, 0.95):.1f} ms" if gaps else ""))
+        fl = [(t["ts"][2] - t["ts"][1], t["recv"] - t["ts"][2], t["applied"] - t["recv"]) for t in r["timing"]]
+        if fl:
+            cols = list(zip(*fl, strict=True))
+            print(f"  per frame (p50 / p95 ms): server draw {percentile(list(cols[0]), 0.5):.1f} / {percentile(list(cols[0]), 0.95):.1f}, "
+                  f"built -> applied in the page {percentile(list(cols[1]), 0.5):.1f} / {percentile(list(cols[1]), 0.95):.1f}, "
+                  f"applying {percentile(list(cols[2]), 0.5):.1f} / {percentile(list(cols[2]), 0.95):.1f}")
         print(f"  fps / target (30) = {fps / 30:.2f}  ({'met' if fps >= 30 else 'NOT met'});  server CPU "
-              f"{(c1 - c0) / args.seconds * 100:.0f} % of a core, {(c1 - c0) * 1000 / max(1, len(frames)):.1f} ms per displayed frame "
+              f"{(c1 - c0) / args.seconds * 100:.0f} % of a core, {(c1 - c0) * 1000 / max(1, len(r['timing'])):.1f} ms per frame sent "
               f"(load average {load_average()})")
         browser.close()
     return 0

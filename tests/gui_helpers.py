@@ -126,3 +126,52 @@ def rss_mb(pid: int) -> float:
         if line.startswith("VmRSS:"):
             return int(line.split()[1]) / 1024
     return float("nan")
+
+
+class LightPage:
+    """A page without a browser: a ``bokeh.client`` session of the explorer that receives every message.
+
+    It speaks the Bokeh protocol over the websocket as a browser does (pulls the document, reports it
+    ready, receives and applies every patch, sends property changes) but renders nothing: the load a
+    remote user's browser puts on the server, without that browser's rendering on this machine.
+    Its own IO loop runs in a thread; changes go through :meth:`call` (run on that loop).
+    """
+
+    def __init__(self, url: str, query: dict[str, str] | None = None) -> None:
+        import panel  # noqa: F401  (registers Panel's model classes for the client-side document)
+        from bokeh.client import pull_session
+        from bokeh.events import DocumentReady
+
+        self.session = pull_session(url=url, arguments=dict(query or {}))
+        self.document = self.session.document
+        self.messages = 0
+        frame = self.document.select_one({"name": "frame"})
+        if frame is not None:
+            frame.on_change("data", lambda _a, _o, _n: setattr(self, "messages", self.messages + 1))
+        self._thread = threading.Thread(target=self.session._connection.loop_until_closed, daemon=True, name="light-page")
+        self._thread.start()
+        self.call(lambda: self.document.callbacks.send_event(DocumentReady()))  # as BokehJS does once the page is shown
+
+    @property
+    def id(self) -> str:
+        return str(self.session.id)
+
+    def call(self, fn: Any) -> None:
+        """Run ``fn`` on this page's IO loop (thread-safe)."""
+        self.session._connection._loop.add_callback(fn)
+
+    def model(self, css_class: str) -> Any:
+        """The document's model (a widget) with the CSS class ``css_class``."""
+        found = [m for m in self.document.models if css_class in (getattr(m, "css_classes", None) or [])]
+        if len(found) != 1:
+            raise LookupError(f"{len(found)} models with the CSS class {css_class!r}")
+        return found[0]
+
+    def set(self, css_class: str, **props: Any) -> None:
+        """Set properties of a widget, as a user's click on it would (sent to the server)."""
+        m = self.model(css_class)
+        self.call(lambda: [setattr(m, k, v) for k, v in props.items()])
+
+    def close(self, timeout: float = 10.0) -> None:
+        self.call(self.session.close)
+        self._thread.join(timeout)

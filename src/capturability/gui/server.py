@@ -79,7 +79,8 @@ def _configure() -> Any:
 
 
 def serve(port: int = DEFAULT_PORT, host: str = DEFAULT_HOST, open_browser: bool = True, *,
-          start: bool = True, num_procs: int = 1, quiet: bool = False) -> Any:
+          start: bool = True, num_procs: int = 1, quiet: bool = False, check_unused_sessions_ms: int = 5000,
+          unused_session_lifetime_ms: int = 30000) -> Any:
     """Start the explorer's server and print its URL.
 
     Parameters
@@ -96,6 +97,9 @@ def serve(port: int = DEFAULT_PORT, host: str = DEFAULT_HOST, open_browser: bool
         Worker processes (1: sessions share one process, each with its own state).
     quiet : bool
         Do not print the URL.
+    check_unused_sessions_ms, unused_session_lifetime_ms : int
+        How often the server looks for sessions whose page is gone (ms), and how long such a session is
+        kept for a reconnect before it is destroyed and its memory released (ms).
 
     Returns
     -------
@@ -113,7 +117,8 @@ def serve(port: int = DEFAULT_PORT, host: str = DEFAULT_HOST, open_browser: bool
     origins = [f"{h}:{port}" for h in ("127.0.0.1", "localhost", host)]
     server = pn.serve({APP_PATH: create_app}, port=port, address=host, show=False, start=False,
                       websocket_origin=origins, title="capturability explorer", num_procs=num_procs, verbose=False, location=False,
-                      check_unused_sessions=5000, unused_session_lifetime=30000)
+                      check_unused_sessions_milliseconds=check_unused_sessions_ms,
+                      unused_session_lifetime_milliseconds=unused_session_lifetime_ms)
     if os.environ.get("CAPTURABILITY_GUI_NAGLE", "") != "1":
         no_delay(server)
     url = url_for(host, port)
