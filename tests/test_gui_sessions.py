@@ -114,11 +114,13 @@ def test_closed_sessions_are_destroyed_and_release_their_objects(server: Any) ->
     sessions[-1].set("cap-start", active=True)  # the page's Start button
     assert wait_until(lambda: app.frames > 2), "the animation did not run"
     assert app in gapp.BUDGET.running
-    del apps, app
     assert wait_until(lambda: sessions[-1].messages > 2), "the page received no animation frames"
+    apps.clear()
+    app = None  # the test keeps no reference to a session's objects
     for s in sessions:
         s.close()
-    del sessions, s
+    sessions.clear()
+    s = None
     # 100 ms checks, 200 ms lifetime: destroyed within a second or two (Bokeh's defaults would take 15-32 s)
     assert wait_until(lambda: len(server.get_sessions()) == 0, timeout=8), "closed sessions were not destroyed"
     assert wait_until(lambda: len(alive(gapp.ExplorerApp)) == before_apps), \
