@@ -6,6 +6,7 @@ never a downloaded one, with networking features that could reach the internet s
 
 from __future__ import annotations
 
+import json
 import os
 import re
 import shutil
@@ -145,9 +146,20 @@ class LightPage:
         self.session = pull_session(url=url, arguments=dict(query or {}))
         self.document = self.session.document
         self.messages = 0
+        self.acknowledge = True
         frame = self.document.select_one({"name": "frame"})
+        ack = self.document.select_one({"name": "ack"})
+
+        def received(_attr: str, _old: Any, new: Any) -> None:
+            # as the page's frame code does: read the message, acknowledge an animation frame once "drawn"
+            self.messages += 1
+            text = new["json"][0] if new.get("json") else ""
+            seq = json.loads(text).get("seq") if text else None
+            if seq is not None and ack is not None and self.acknowledge:
+                ack.data = {"seq": [seq]}
+
         if frame is not None:
-            frame.on_change("data", lambda _a, _o, _n: setattr(self, "messages", self.messages + 1))
+            frame.on_change("data", received)
         self._thread = threading.Thread(target=self.session._connection.loop_until_closed, daemon=True, name="light-page")
         self._thread.start()
         self.call(lambda: self.document.callbacks.send_event(DocumentReady()))  # as BokehJS does once the page is shown

@@ -169,3 +169,27 @@ def test_queued_pushes_are_coalesced_into_one_redraw_with_every_push_applied(ser
         assert shown == [pytest.approx(icp1[0], abs=1e-12)]
     finally:
         page.close()
+
+
+def test_a_page_that_does_not_draw_its_frames_gets_no_more_of_them(server: Any) -> None:
+    """Stale frames are dropped: a page that has not acknowledged (drawn) its last ``MAX_IN_FLIGHT`` animation frames
+    gets no new one until it does (or ``ACK_TIMEOUT_S`` passed), while a page that draws them keeps animating."""
+    slow, fast = gh.LightPage(url_of(server), QUERY), gh.LightPage(url_of(server), QUERY)
+    try:
+        slow.acknowledge = False
+        m_slow, m_fast = slow.messages, fast.messages
+        for page in (slow, fast):
+            page.set("cap-start", active=True)
+        seconds = 2.5
+        time.sleep(seconds)
+        for page in (slow, fast):
+            page.set("cap-start", active=False)
+        n_slow, n_fast = slow.messages - m_slow, fast.messages - m_fast
+        app = next(a for a in alive(gapp.ExplorerApp) if a.doc is not None and a.doc.session_context.id == slow.id)
+        # in flight at most MAX_IN_FLIGHT, then one frame per ACK_TIMEOUT_S (and the pause redraw)
+        assert n_slow <= gapp.MAX_IN_FLIGHT + seconds / gapp.ACK_TIMEOUT_S + 2, n_slow
+        assert app.skipped_frames > 0
+        assert n_fast > 2 * n_slow, (n_fast, n_slow)
+    finally:
+        slow.close()
+        fast.close()

@@ -12,6 +12,7 @@ and a shareable URL.
 
 from __future__ import annotations
 
+import collections
 import contextlib
 import ctypes
 import ctypes.util
@@ -59,6 +60,11 @@ MAX_MESSAGE_CHARS = 400
 MAX_FILE_BYTES = MAX_JSON_CHARS
 #: Frames are skipped while more than this many bytes wait to be sent to the session's browser.
 MAX_BACKLOG_BYTES = 64_000
+#: Animation frames sent but not yet drawn by the page (acknowledged) at most; further frames are dropped
+#: (the next one shown advances by the time elapsed).
+MAX_IN_FLIGHT = 2
+#: A page that acknowledges nothing for this long (s) gets the next frame anyway.
+ACK_TIMEOUT_S = 1.0
 #: ``CAPTURABILITY_GUI_TIMING=1``: every redraw message carries the server's timestamps (epoch ms: input handled,
 #: redraw started, message built), which the page keeps in ``window.__cap_timing`` with its own (bench/gui.py).
 TIMING = os.environ.get("CAPTURABILITY_GUI_TIMING", "") == "1"
@@ -136,8 +142,11 @@ const st = msg.stream || {};
 for (const name of Object.keys(st)) {
   const m = sources[name]; if (m != null) m.stream_to(m.properties.data, st[name], msg.rollover, {sync: false});
 }
+if (msg.seq != null) {  // an animation frame: acknowledged when drawn (the server sends the next ones only then)
+  requestAnimationFrame(() => { ack.data = {seq: [msg.seq]}; });
+}
 if (msg.ts) {  // timing mode only (CAPTURABILITY_GUI_TIMING=1): the page's receive and apply times next to the server's
-  const rec = {ts: msg.ts, seq: msg.seq, recv: performance.timeOrigin + t_recv, applied: performance.timeOrigin + performance.now()};
+  const rec = {ts: msg.ts, seq: msg.tseq, recv: performance.timeOrigin + t_recv, applied: performance.timeOrigin + performance.now()};
   (window.__cap_timing = window.__cap_timing || []).push(rec);
 }
 """
@@ -335,6 +344,7 @@ class ExplorerApp:
         self.doc: Any = pn.state.curdoc if (pn.state.curdoc is not None and pn.state.curdoc.session_context is not None) else None
         self._pending: dict[str, bool] | None = None  # a redraw waiting for the next tick (coalesced)
         self._t_req = self._t_flush = 0.0  # epoch s: the first input of the pending redraw, its start (timing mode)
+        self._in_flight: collections.deque[tuple[int, float]] = collections.deque()  # animation frames not drawn yet
         self.redraws = 0
         self.skipped_frames = 0
         self._last_tick = 0.0
@@ -446,7 +456,11 @@ class ExplorerApp:
         # the redraw message: its JSON text holds the changed sources and texts (see FRAME_JS); it reaches
         # the document through the plot's tags
         self.frame = ColumnDataSource(data={"json": [""], "seq": [0]}, name="frame")
-        p.tags = [self.frame]
+        # the page acknowledges each animation frame once it has drawn it (FRAME_JS): frames are not sent faster
+        # than the page shows them (see _tick)
+        self.ack = ColumnDataSource(data={"seq": [0]}, name="ack")
+        self.ack.on_change("data", self._guard3(self._on_ack))
+        p.tags = [self.frame, self.ack]
         self.plot = p
 
     # ------------------------------------------------------------------ widgets
@@ -655,7 +669,7 @@ class ExplorerApp:
         self.layout = pn.FlexBox(sidebar, main, panels, params_col, flex_wrap="wrap", align_items="flex-start",
                                  name="capturability explorer")
         self._text_models = {"clock": self.w_clock.div, "info": self.w_info.div}
-        self.frame.js_on_change("data", CustomJS(args={"frame": self.frame, "sources": dict(self.src), "texts": self._text_models},
+        self.frame.js_on_change("data", CustomJS(args={"frame": self.frame, "ack": self.ack, "sources": dict(self.src), "texts": self._text_models},
                                                  code=FRAME_JS))
 
     # ------------------------------------------------------------------ callbacks
@@ -758,6 +772,7 @@ class ExplorerApp:
             if self.ex.sim.fell:
                 self.ex.reset()
             self._last_tick = time.perf_counter()
+            self._in_flight.clear()
             BUDGET.running.add(self)
             if self._cb is None:
                 self._cb = pn.state.add_periodic_callback(self._tick, period=FRAME_PERIOD_MS)
@@ -777,11 +792,31 @@ class ExplorerApp:
         except Exception:
             return 0
 
+    def _on_ack(self, _attr: str, _old: Any, new: Any) -> None:
+        """The page drew the animation frame ``seq``: it and every earlier frame are no longer in flight."""
+        try:
+            seq = int(new["seq"][0])
+        except (KeyError, IndexError, TypeError, ValueError):
+            return
+        while self._in_flight and self._in_flight[0][0] <= seq:
+            self._in_flight.popleft()
+
+    def _behind(self, now: float) -> bool:
+        """The page has not drawn the last :data:`MAX_IN_FLIGHT` animation frames yet (a slow or busy browser):
+        a new frame would only queue behind them. A page that does not answer within :data:`ACK_TIMEOUT_S`
+        still gets a frame now and then."""
+        if len(self._in_flight) < MAX_IN_FLIGHT:
+            return False
+        if now - self._in_flight[-1][1] > ACK_TIMEOUT_S:
+            self._in_flight.clear()
+            return False
+        return True
+
     def _tick(self) -> None:
         now = time.perf_counter()
         if now - self._last_tick < BUDGET.interval() - 0.002:
             return  # many sessions animate at once: fewer frames each, so that clicks are still served at once
-        if self._pending is not None or self._backlog() > MAX_BACKLOG_BYTES:
+        if self._pending is not None or self._behind(now) or self._backlog() > MAX_BACKLOG_BYTES:
             self.skipped_frames += 1  # the last frame is not out yet: skip this one (the next advances by the elapsed time)
             return
         self._t_req = self._t_flush = time.time()
@@ -801,7 +836,7 @@ class ExplorerApp:
         panes = now - self._last_panes >= PANE_PERIOD_S or not self.running
         if panes:
             self._last_panes = now
-        self._draw(update_url=False, panes=panes)
+        self._draw(update_url=False, panes=panes, anim=True)
         BUDGET.record(time.perf_counter() - now)
 
     def _on_tap(self, event: Any) -> None:
@@ -1027,7 +1062,7 @@ class ExplorerApp:
         except Exception as exc:
             self._show_error(self._explain(exc))
 
-    def _draw(self, update_url: bool = True, panes: bool = True) -> None:
+    def _draw(self, update_url: bool = True, panes: bool = True, anim: bool = False) -> None:
         """Push the current simulation state to the plot (and the panels when ``panes``).
 
         Only the sources and texts that changed are sent, all in one message (the ``frame``
@@ -1088,7 +1123,7 @@ class ExplorerApp:
             self._sent.update(changed)
             self._sent.update({"text:" + k: t for k, t in tchanged.items()})
             if changed or tchanged or stream:
-                self._send(changed, tchanged, stream)
+                self._send(changed, tchanged, stream, anim=anim)
             if panes:
                 self._apply_hint()
                 self._apply_widgets()
@@ -1120,7 +1155,8 @@ class ExplorerApp:
         self._trail_obj, self._trail_len, self._trail_last = tr, len(tr), last
         return {"x": [q[0] for q in tr], "y": [q[1] for q in tr]}
 
-    def _send(self, changed: dict[str, dict[str, Any]], texts: dict[str, str], stream: dict[str, dict[str, Any]] | None = None) -> None:
+    def _send(self, changed: dict[str, dict[str, Any]], texts: dict[str, str], stream: dict[str, dict[str, Any]] | None = None,
+              anim: bool = False) -> None:
         """Apply the changed sources and texts: one message to a live page, or directly before it is shown."""
         if not self._live:
             for name, d in changed.items():
@@ -1132,9 +1168,12 @@ class ExplorerApp:
         if stream:
             msg["stream"] = stream
             msg["rollover"] = TRAIL_MAX
+        if anim:
+            msg["seq"] = self.frames_sent + 1
+            self._in_flight.append((self.frames_sent + 1, time.perf_counter()))
         if TIMING:
             msg["ts"] = [self._t_req * 1000.0, self._t_flush * 1000.0, time.time() * 1000.0]
-            msg["seq"] = self.frames_sent + 1
+            msg["tseq"] = self.frames_sent + 1
         try:
             payload = json.dumps(msg, separators=(",", ":"), allow_nan=False)
         except ValueError:  # a non-finite number (a state far out): JSON has no NaN, the browser reads null
