@@ -165,58 +165,64 @@ def load_average() -> str:
 
 
 def multi_session(args: argparse.Namespace) -> int:
-    """One measured session while ``args.sessions`` others are open and ``args.animating`` of them animate."""
+    """One measured browser session while ``args.sessions`` other sessions are open, ``args.animating`` of them animating.
+
+    The other sessions are :class:`gui_helpers.LightPage` clients (``bokeh.client``): each opens a real server
+    session (the same app, document and websocket protocol as a browser), reports it ready, receives and applies
+    every message and acknowledges every animation frame as the page's frame code does, but renders nothing.
+    That is the server's load from users whose browsers run on their own machines; the measured session is a
+    real headless Chromium page on this machine.
+    """
     from playwright.sync_api import sync_playwright
 
     info: dict[str, Any] = {}
+    query = {"preset": "anthropomorphic", "model": "finite_foot"}
     with gh.gui_server(info=info) as url, sync_playwright() as pw:
         pid = int(info["pid"])
         browser = gh.launch(pw)
-
-        def new_context() -> Any:
-            ctx = browser.new_context(viewport={"width": 1400, "height": 1000})
-            ctx.route("**/*", lambda r: r.continue_() if gh.is_loopback(r.request.url) else r.abort())
-            return ctx
-
         # warm up (first imports, compiled kernels) with one session, then close it and let the server discard it
-        warm = new_context()
-        pg = warm.new_page()
-        pg.goto(url + "?preset=anthropomorphic&model=finite_foot", timeout=180_000)  # a fresh server loads its kernels
-        gh.wait_ready(pg, timeout=180_000)
+        warm = gh.LightPage(url, query)
         warm.close()
         time.sleep(args.discard_wait)
         rss0 = gh.rss_mb(pid)
-        ctxs = [new_context() for _ in range(4)]
-        others = []
         t0 = time.perf_counter()
-        for i in range(args.sessions):
-            p = ctxs[i % 4].new_page()
-            p.set_default_timeout(120_000)
-            p.goto(url + "?preset=anthropomorphic&model=finite_foot", wait_until="commit")
-            others.append(p)
-        for p in others:
-            gh.wait_ready(p, timeout=180_000)
-        print(f"{args.sessions} sessions open in {time.perf_counter() - t0:.1f} s")
+        others = [gh.LightPage(url, query) for _ in range(args.sessions)]
+        print(f"{args.sessions} light sessions (bokeh.client: every message received and applied, animation frames "
+              f"acknowledged, nothing rendered) open in {time.perf_counter() - t0:.1f} s")
         for p in others[: args.animating]:
-            p.locator(".cap-auto input").check()
-            p.locator(".cap-start button").click()
-        mctx = new_context()
-        page = mctx.new_page()
+            p.set("cap-auto", active=True)
+            p.set("cap-start", active=True)
+        ctx = browser.new_context(viewport={"width": 1400, "height": 1000})
+        ctx.route("**/*", lambda r: r.continue_() if gh.is_loopback(r.request.url) else r.abort())
+        page = ctx.new_page()
         page.set_default_timeout(60_000)
         page.goto(url + "?preset=anthropomorphic&model=reaction_mass")
         gh.wait_ready(page)
-        page.evaluate(gh.JS_WATCH, ["region_inf", "region_1", "com"])
+        page.evaluate(JS_PROBE, ["region_inf", "com"])
         page.locator(".cap-push-mag input").fill("5")
         page.locator(".cap-push-mag input").press("Enter")
+        measure_latency(page, ".cap-push", 2)
+        measure_latency(page, ".cap-reset", 1)
         rss_open = gh.rss_mb(pid)
+        m0 = [p.messages for p in others[: args.animating]]
+        c0, b0, w0 = cpu_seconds(pid), os.times(), time.perf_counter()
         lat: list[float] = []
+        legs: list[tuple[float, ...]] = []
         for _ in range(args.interactions):
-            lat += measure_latency(page, ".cap-push", 1)
-            lat += measure_latency(page, ".cap-reset", 1)
-        print(f"one session's push/reset -> redrawn regions with {args.sessions} other sessions open, {args.animating} animating "
-              f"({len(lat)} interactions; load average {load_average()}):")
+            lat += measure_latency(page, ".cap-push", 1, legs=legs)
+            lat += measure_latency(page, ".cap-reset", 1, legs=legs)
+        c1, b1, w1 = cpu_seconds(pid), os.times(), time.perf_counter()
+        rss_open = max(rss_open, gh.rss_mb(pid))
+        fps_others = [(p.messages - m) / (w1 - w0) for p, m in zip(others[: args.animating], m0, strict=True)]
+        print(f"one browser session's push/reset -> redrawn regions (click event -> canvas repainted) with {args.sessions} "
+              f"other sessions open, {args.animating} animating ({len(lat)} interactions; load average {load_average()}):")
         print(f"  p50 {percentile(lat, 0.5):7.1f} ms   p95 {percentile(lat, 0.95):7.1f} ms   max {max(lat):7.1f} ms   "
               f"p95 / target (100 ms) = {percentile(lat, 0.95) / 100:.2f}  ({'met' if percentile(lat, 0.95) <= 100 else 'NOT met'})")
+        print_legs(legs)
+        if fps_others:
+            print(f"  the animating sessions meanwhile: {min(fps_others):.1f}-{max(fps_others):.1f} frames/s each received; "
+                  f"server CPU {(c1 - c0) / (w1 - w0) * 100:.0f} % of a core; the light clients' process "
+                  f"{((b1.user + b1.system) - (b0.user + b0.system)) / (w1 - w0) * 100:.0f} % of a core")
         # bursts: ten pushes clicked without waiting; every push is applied, the redraws coalesced (latest state wins)
         from capturability.gui.engine import Parameters
 
@@ -228,21 +234,24 @@ def multi_session(args: argparse.Namespace) -> int:
             page.locator(".cap-reset button").click()
             page.wait_for_timeout(500)
             icp0 = gh.source(page, "icp")["x"][0]
-            t0 = page.evaluate("() => performance.now()")
+            page.evaluate(JS_CLEAR)
             for _ in range(10):
                 page.mouse.click(x, y)
             page.wait_for_function("([x0, d]) => { const s = Bokeh.documents[0].get_model_by_name('icp');"
                                    " const v = (s.data instanceof Map ? s.data.get('x') : s.data.x)[0];"
                                    " return Math.abs(v - (x0 + 10 * d)) < 1e-9; }", arg=[icp0, step], timeout=60_000)
-            settle.append(float(page.evaluate("() => performance.now()")) - float(t0))
+            settle.append(float(page.evaluate("() => performance.timeOrigin + performance.now() - window.__in[0]")))
         print(f"  bursts of 10 push clicks: all 10 applied and shown {percentile(settle, 0.5):.0f} ms (p50) / "
               f"{max(settle):.0f} ms (max) after the first click")
-        for c in [*ctxs, mctx]:
-            c.close()
+        ctx.close()
+        for p in others:
+            p.close()
+        t_closed = time.perf_counter()
         time.sleep(args.discard_wait)
         rss_after = gh.rss_mb(pid)
         print(f"server memory (RSS): {rss0:.0f} MB before the sessions, {rss_open:.0f} MB with {args.sessions + 1} open, "
-              f"{rss_after:.0f} MB {args.discard_wait:.0f} s after they closed")
+              f"{rss_after:.0f} MB {time.perf_counter() - t_closed:.0f} s after they closed (the server destroys a session "
+              f"30-35 s after its page closed, then collects and trims its heap)")
         browser.close()
     return 0
 
@@ -254,7 +263,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--sessions", type=int, default=0, help="multi-session mode: other sessions open (e.g. 20)")
     ap.add_argument("--animating", type=int, default=5, help="multi-session mode: of them animating (default: %(default)s)")
     ap.add_argument("--nagle", action="store_true", help="keep Nagle's algorithm on the websockets (the old default, to compare)")
-    ap.add_argument("--discard-wait", type=float, default=45.0,
+    ap.add_argument("--discard-wait", type=float, default=40.0,
                     help="multi-session mode: wait for the server to discard closed sessions (default: %(default)s s)")
     args = ap.parse_args(argv)
     if not gh.chromium_available():

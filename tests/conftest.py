@@ -141,3 +141,27 @@ def _close_figures() -> Iterator[None]:
     plt = sys.modules.get("matplotlib.pyplot")
     if plt is not None:
         plt.close("all")
+
+
+# ----------------------------------------------------------------------------- the explorer's browser tests
+
+@pytest.fixture(scope="module")
+def server() -> Iterator[str]:
+    """The explorer's server for a test module: ``capturability gui`` in a subprocess, loopback only; its URL."""
+    import gui_helpers as gh
+
+    with gh.gui_server() as url:
+        yield url
+
+
+@pytest.fixture(scope="module")
+def browser() -> Iterator[Any]:
+    """Headless Debian chromium (Playwright) for a test module."""
+    from playwright.sync_api import sync_playwright
+
+    import gui_helpers as gh
+
+    with sync_playwright() as pw:
+        b = gh.launch(pw)
+        yield b
+        b.close()

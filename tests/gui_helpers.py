@@ -54,6 +54,16 @@ def chromium_available() -> bool:
     return os.path.exists(CHROMIUM) and shutil.which(CHROMIUM) is not None
 
 
+def require_browser() -> None:
+    """Skip the calling test module unless Panel, Playwright and Debian's chromium are all there (call at import)."""
+    import pytest
+
+    pytest.importorskip("panel")
+    pytest.importorskip("playwright")
+    if not chromium_available():
+        pytest.skip("Debian chromium (/usr/bin/chromium) is not installed: run `make system-deps`", allow_module_level=True)
+
+
 def launch(pw: Any) -> Any:
     """Headless Debian Chromium through Playwright (never a downloaded browser)."""
     return pw.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS, headless=True)
@@ -138,15 +148,35 @@ class LightPage:
     Its own IO loop runs in a thread; changes go through :meth:`call` (run on that loop).
     """
 
-    def __init__(self, url: str, query: dict[str, str] | None = None) -> None:
+    def __init__(self, url: str, query: dict[str, str] | None = None, timeout: float = 180.0) -> None:
         import panel  # noqa: F401  (registers Panel's model classes for the client-side document)
-        from bokeh.client import pull_session
-        from bokeh.events import DocumentReady
 
-        self.session = pull_session(url=url, arguments=dict(query or {}))
-        self.document = self.session.document
         self.messages = 0
         self.acknowledge = True
+        box: dict[str, Any] = {}
+        ready = threading.Event()
+
+        def run() -> None:  # the page's own thread and event loop (the caller may be running one: Playwright's)
+            import asyncio
+
+            from bokeh.client import pull_session
+
+            asyncio.set_event_loop(asyncio.new_event_loop())
+            try:
+                box["session"] = pull_session(url=url, arguments=dict(query or {}))
+            except BaseException as exc:
+                box["error"] = exc
+                return
+            finally:
+                ready.set()
+            box["session"]._connection.loop_until_closed()
+
+        self._thread = threading.Thread(target=run, daemon=True, name="light-page")
+        self._thread.start()
+        if not ready.wait(timeout) or "session" not in box:
+            raise RuntimeError(f"light page: no session from {url}") from box.get("error")
+        self.session = box["session"]
+        self.document = self.session.document
         frame = self.document.select_one({"name": "frame"})
         ack = self.document.select_one({"name": "ack"})
 
@@ -159,9 +189,9 @@ class LightPage:
                 ack.data = {"seq": [seq]}
 
         if frame is not None:
-            frame.on_change("data", received)
-        self._thread = threading.Thread(target=self.session._connection.loop_until_closed, daemon=True, name="light-page")
-        self._thread.start()
+            self.call(lambda: frame.on_change("data", received))
+        from bokeh.events import DocumentReady
+
         self.call(lambda: self.document.callbacks.send_event(DocumentReady()))  # as BokehJS does once the page is shown
 
     @property

@@ -33,12 +33,9 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import gui_helpers as gh  # noqa: E402
 
-pytest.importorskip("panel")
-pytest.importorskip("playwright")
-if not gh.chromium_available():
-    pytest.skip("Debian chromium (/usr/bin/chromium) is not installed: run `make system-deps`", allow_module_level=True)
+gh.require_browser()
 
-from playwright.sync_api import expect, sync_playwright  # noqa: E402
+from playwright.sync_api import expect  # noqa: E402
 from shapely.geometry import Polygon  # noqa: E402
 
 import capturability as cap  # noqa: E402
@@ -49,20 +46,6 @@ pytestmark = pytest.mark.gui
 BASELINE = Path(__file__).resolve().parent / "baselines" / "gui_initial.png"
 ANTHRO = {"preset": "anthropomorphic"}
 TIMEOUT = 20_000
-
-
-@pytest.fixture(scope="module")
-def server() -> Iterator[str]:
-    with gh.gui_server() as url:
-        yield url
-
-
-@pytest.fixture(scope="module")
-def browser() -> Iterator[Any]:
-    with sync_playwright() as pw:
-        b = gh.launch(pw)
-        yield b
-        b.close()
 
 
 @pytest.fixture()

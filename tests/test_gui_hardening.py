@@ -23,12 +23,9 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import gui_helpers as gh  # noqa: E402
 
-pytest.importorskip("panel")
-pytest.importorskip("playwright")
-if not gh.chromium_available():
-    pytest.skip("Debian chromium (/usr/bin/chromium) is not installed: run `make system-deps`", allow_module_level=True)
+gh.require_browser()
 
-from playwright.sync_api import expect, sync_playwright  # noqa: E402
+from playwright.sync_api import expect  # noqa: E402
 
 from capturability.gui.engine import MAX_NUMBER_CHARS  # noqa: E402
 
@@ -62,20 +59,6 @@ JS_BOX = """(sel) => { const find = (root) => { const e = root.querySelector(sel
   return {x: r.left + window.scrollX, y: r.top + window.scrollY, width: r.width, height: r.height}; }"""
 JS_MESSAGE = """(cls) => { for (const m of Bokeh.documents[0].all_models) if (m.css_classes && m.css_classes.includes(cls))
   return [m.text, m.visible]; return null; }"""
-
-
-@pytest.fixture(scope="module")
-def server() -> Iterator[str]:
-    with gh.gui_server() as url:
-        yield url
-
-
-@pytest.fixture(scope="module")
-def browser() -> Iterator[Any]:
-    with sync_playwright() as pw:
-        b = gh.launch(pw)
-        yield b
-        b.close()
 
 
 class Pages:

@@ -24,12 +24,9 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import gui_helpers as gh  # noqa: E402
 
-pytest.importorskip("panel")
-pytest.importorskip("playwright")
-if not gh.chromium_available():
-    pytest.skip("Debian chromium (/usr/bin/chromium) is not installed: run `make system-deps`", allow_module_level=True)
+gh.require_browser()
 
-from playwright.sync_api import expect, sync_playwright  # noqa: E402
+from playwright.sync_api import expect  # noqa: E402
 from shapely.geometry import MultiPolygon, Point, Polygon  # noqa: E402
 from shapely.ops import polylabel  # noqa: E402
 
@@ -42,20 +39,6 @@ pytestmark = pytest.mark.gui
 QUERY = {"preset": "anthropomorphic", "model": "reaction_mass"}
 TIMEOUT = 20_000
 PUSH = 14.0  # N s along +x
-
-
-@pytest.fixture(scope="module")
-def server() -> Iterator[str]:
-    with gh.gui_server() as url:
-        yield url
-
-
-@pytest.fixture(scope="module")
-def browser() -> Iterator[Any]:
-    with sync_playwright() as pw:
-        b = gh.launch(pw)
-        yield b
-        b.close()
 
 
 @pytest.fixture()

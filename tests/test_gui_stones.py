@@ -21,10 +21,7 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import gui_helpers as gh  # noqa: E402
 
-pytest.importorskip("panel")
-pytest.importorskip("playwright")
-if not gh.chromium_available():
-    pytest.skip("Debian chromium (/usr/bin/chromium) is not installed: run `make system-deps`", allow_module_level=True)
+gh.require_browser()
 
 from playwright.sync_api import sync_playwright  # noqa: E402
 from shapely.geometry import Polygon  # noqa: E402
