@@ -169,7 +169,19 @@ class LightPage:
                 return
             finally:
                 ready.set()
-            box["session"]._connection.loop_until_closed()
+            conn = box["session"]._connection
+
+            async def pump() -> None:
+                # bokeh.client's own loop (``loop_until_closed``) awaits itself once per message: after a few
+                # hundred messages it ends in a RecursionError. The same steps, as a loop:
+                while True:
+                    msg = await conn._pop_message()
+                    if msg is None:
+                        return
+                    if msg.msgtype == "PATCH-DOC":
+                        box["session"]._handle_patch(msg)
+
+            conn._loop.run_sync(pump)
 
         self._thread = threading.Thread(target=run, daemon=True, name="light-page")
         self._thread.start()
