@@ -2,31 +2,41 @@
 
 Measures, in the page:
 
-* the time from an interaction (a push button click, a model switch) to the redrawn
-  capture regions: from ``performance.now()`` just before the mouse click is dispatched to
-  the first animation frame after the regions' data source changed (p50 / p95 / max);
-* the animation frame rate while the simulation runs: distinct animation frames of the page
-  that showed a new state (a change of the CoM source), per second.
+* the time from an interaction (a push button click, a reset, a model switch) to the redrawn
+  capture regions: from the click event in the page (a capture-phase listener, before any widget
+  sees it) to the end of BokehJS's repaint of the plot canvas that shows the change (p50 / p95 /
+  max). Both ends are the page's own clock: the driver's round trips (Playwright -> Chromium, the
+  polling of ``wait_for_function``) are not counted;
+* where that time goes, leg by leg, from the page's and the server's stamps (one clock: loopback
+  on one machine; the server runs with ``CAPTURABILITY_GUI_TIMING=1``, which adds its stamps to
+  each redraw message): click -> the server's input handler (browser send, network, Bokeh and
+  Panel dispatch), handler -> redraw start (scheduling, document lock), the redraw (regions,
+  the message's JSON), message built -> applied in the page (Bokeh's serialisation and send,
+  network, the browser's receive and Bokeh's patch), applying it (the frame code: sources and
+  texts), applied -> canvas repainted (BokehJS's 60 Hz paint throttle, animation frame, paint);
+* the animation frame rate: repaints of the canvas that show a new state, per second.
 
 Targets (issue 9): p95 <= 50 ms and >= 30 frames per second. Prints the numbers and the
 ratios to the targets, and to a baseline measured in the same run: a trivial round trip
 (the "Apply parameters" button with a refused value: the server only validates and shows a
 message). Since the machine is shared (the load average is printed), it also prints the
 server's CPU time per interaction and per animation frame (from ``/proc``), which depends
-much less on the load, and where the time of a push goes (browser until the click event is
-sent, server until the redraw message arrives, browser until it is painted; timestamps of the
-websocket frames as seen by the Playwright driver, so a few ms coarse). Everything runs on
-loopback; the server is ``capturability gui``.
+much less on the load. ``--nagle`` runs the server with Nagle's algorithm left on (the old
+behaviour) for comparison. Everything runs on loopback; the server is ``capturability gui``.
 
-Multi-session mode (issue 8, item 9: ``--sessions 20 --animating 5``): that many pages are open
-on one server, ``--animating`` of them run the animation (automatic capture), and one more
-session is measured as above (push -> redrawn regions, p50/p95/max; target p95 <= 100 ms).
-It also fires bursts of clicks without waiting (queued input must be coalesced: the time until
-the page shows the state after the whole burst is printed) and the server's resident memory
-before the sessions, with them open, and after they closed (the server discards a closed
-session after 30 s; the bench waits for that).
+Multi-session mode (issue 8, item 9: ``--sessions 19 --animating 5``): that many other sessions are
+open on one server, ``--animating`` of them run the animation (automatic capture), and one more
+session, a real Chromium page, is measured as above (push / reset -> redrawn regions; target p95
+<= 100 ms). What is simulated: the other sessions are light pages (``tests/gui_helpers.LightPage``,
+``bokeh.client``): each opens a real server session (same app, document, websocket protocol as a
+browser), reports it ready, receives and applies every message and acknowledges every animation
+frame as the page's frame code does, but renders nothing, as users whose browsers run on their own
+machines. It also fires bursts of clicks without waiting (queued input must be coalesced: the time
+until the page shows the state after the whole burst is printed) and the server's resident memory
+before the sessions, with them open, after they closed and after ``--rounds`` more rounds of the
+same sessions (a leak grows from round to round; memory that the allocator keeps for reuse does not).
 
-Run: ``.venv/bin/python bench/gui.py [--interactions 40] [--seconds 4] [--sessions 20 --animating 5]``
+Run: ``.venv/bin/python bench/gui.py [--interactions 40] [--seconds 4] [--sessions 19 --animating 5]``
 """
 
 from __future__ import annotations
@@ -157,6 +167,22 @@ def measure_baseline(page: Any, n: int) -> list[float]:
     return out
 
 
+def gc_pauses(lines: list[str], start: int, seconds: float) -> str:
+    """The server's garbage-collection pauses of >= 2 ms (timing mode) among its output lines from ``start`` on."""
+    import re
+
+    by_gen: dict[str, list[float]] = {}
+    for ln in lines[start:]:
+        m = re.search(r"capturability-timing gc generation=(\d+) ms=([\d.]+)", ln)
+        if m:
+            by_gen.setdefault(m.group(1), []).append(float(m.group(2)))
+    if not by_gen:
+        return "no garbage-collection pause of 2 ms or more in the server"
+    parts = [f"generation {g}: {len(v)} x, max {max(v):.0f} ms" for g, v in sorted(by_gen.items())]
+    total = sum(sum(v) for v in by_gen.values())
+    return f"server garbage-collection pauses >= 2 ms: {'; '.join(parts)} ({total / seconds / 10:.1f} % of the time)"
+
+
 def load_average() -> str:
     try:
         return " ".join(Path("/proc/loadavg").read_text().split()[:3])
@@ -206,6 +232,7 @@ def multi_session(args: argparse.Namespace) -> int:
         rss_open = gh.rss_mb(pid)
         m0 = [p.messages for p in others[: args.animating]]
         c0, b0, w0 = cpu_seconds(pid), os.times(), time.perf_counter()
+        gc0 = len(info["output"])
         lat: list[float] = []
         legs: list[tuple[float, ...]] = []
         for _ in range(args.interactions):
@@ -219,6 +246,7 @@ def multi_session(args: argparse.Namespace) -> int:
         print(f"  p50 {percentile(lat, 0.5):7.1f} ms   p95 {percentile(lat, 0.95):7.1f} ms   max {max(lat):7.1f} ms   "
               f"p95 / target (100 ms) = {percentile(lat, 0.95) / 100:.2f}  ({'met' if percentile(lat, 0.95) <= 100 else 'NOT met'})")
         print_legs(legs)
+        print("  " + gc_pauses(info["output"], gc0, w1 - w0))
         if fps_others:
             print(f"  the animating sessions meanwhile: {min(fps_others):.1f}-{max(fps_others):.1f} frames/s each received; "
                   f"server CPU {(c1 - c0) / (w1 - w0) * 100:.0f} % of a core; the light clients' process "
@@ -252,6 +280,18 @@ def multi_session(args: argparse.Namespace) -> int:
         print(f"server memory (RSS): {rss0:.0f} MB before the sessions, {rss_open:.0f} MB with {args.sessions + 1} open, "
               f"{rss_after:.0f} MB {time.perf_counter() - t_closed:.0f} s after they closed (the server destroys a session "
               f"30-35 s after its page closed, then collects and trims its heap)")
+        for rnd in range(2, args.rounds + 1):  # the same sessions again: is the memory reused (no growth) or leaked?
+            again = [gh.LightPage(url, query) for _ in range(args.sessions + 1)]
+            for p in again[: args.animating]:
+                p.set("cap-auto", active=True)
+                p.set("cap-start", active=True)
+            time.sleep(5)
+            rss_open = gh.rss_mb(pid)
+            for p in again:
+                p.close()
+            time.sleep(args.discard_wait)
+            print(f"  round {rnd} ({args.sessions + 1} light sessions, {args.animating} animating): {rss_open:.0f} MB open, "
+                  f"{gh.rss_mb(pid):.0f} MB {args.discard_wait:.0f} s after they closed")
         browser.close()
     return 0
 
@@ -262,8 +302,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seconds", type=float, default=4.0, help="animation time measured (default: %(default)s s)")
     ap.add_argument("--sessions", type=int, default=0, help="multi-session mode: other sessions open (e.g. 20)")
     ap.add_argument("--animating", type=int, default=5, help="multi-session mode: of them animating (default: %(default)s)")
+    ap.add_argument("--rounds", type=int, default=2, help="multi-session mode: open and close the sessions this many times "
+                    "(server memory after each; default: %(default)s)")
     ap.add_argument("--nagle", action="store_true", help="keep Nagle's algorithm on the websockets (the old default, to compare)")
-    ap.add_argument("--discard-wait", type=float, default=40.0,
+    ap.add_argument("--discard-wait", type=float, default=45.0,
                     help="multi-session mode: wait for the server to discard closed sessions (default: %(default)s s)")
     args = ap.parse_args(argv)
     if not gh.chromium_available():
@@ -297,7 +339,7 @@ def main(argv: list[str] | None = None) -> int:
         lat_push: list[float] = []
         lat_reset: list[float] = []
         legs: list[tuple[float, ...]] = []
-        c0 = cpu_seconds(pid)
+        c0, w0, gc0 = cpu_seconds(pid), time.perf_counter(), len(info["output"])
         for _ in range(args.interactions):
             lat_push += measure_latency(page, ".cap-push", 1, legs=legs)
             lat_reset += measure_latency(page, ".cap-reset", 1, legs=legs)
@@ -317,6 +359,7 @@ def main(argv: list[str] | None = None) -> int:
         cpu_model = (c2 - c1) * 1000 / args.interactions
         print(f"  server CPU time per interaction (/proc): push/reset {cpu_pr:.1f} ms, model switch {cpu_model:.1f} ms")
         print_legs(legs)
+        print("  " + gc_pauses(info["output"], gc0, time.perf_counter() - w0))
         base = measure_baseline(page, max(5, args.interactions // 2))
         b50 = percentile(base, 0.5)
         print(f"  baseline (trivial round trip: a refused parameter -> message shown, {len(base)}): p50 {b50:.1f} ms   "

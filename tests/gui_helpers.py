@@ -104,7 +104,9 @@ def gui_server(timeout: float = 60.0, info: dict[str, Any] | None = None) -> Ite
         if url is None:
             raise RuntimeError("the GUI server did not start:\n" + "".join(lines))
         # keep reading the server's output: a full pipe would block its log writes, and so the server
-        threading.Thread(target=lambda out=proc.stdout: [None for _ in out], daemon=True).start()
+        # (``info["output"]``: its lines from now on)
+        out_lines: list[str] = info.setdefault("output", []) if info is not None else []
+        threading.Thread(target=lambda out=proc.stdout: [out_lines.append(ln) for ln in out], daemon=True).start()
         yield url
     finally:
         proc.terminate()

@@ -137,7 +137,14 @@ if (!text) return;
 const msg = JSON.parse(text);
 const src = msg.src || {}, tx = msg.text || {};
 for (const name of Object.keys(src)) { const m = sources[name]; if (m != null) m.setv({data: src[name]}, {sync: false}); }
-for (const name of Object.keys(tx)) { const m = texts[name]; if (m != null) m.setv({text: tx[name]}, {sync: false}); }
+for (const name of Object.keys(tx)) {
+  // a panel text: its markup replaced in place. A change of the Div's text would make BokehJS re-render the
+  // Div and lay the page out again (the plot's canvas too); the model keeps the text (silently) for any later render
+  const m = texts[name]; if (m == null) continue;
+  const v = Bokeh.index.find_one(m);
+  if (v != null && v.markup_el != null && !m.render_as_text) { m.setv({text: tx[name]}, {silent: true}); v.markup_el.innerHTML = tx[name]; }
+  else m.setv({text: tx[name]}, {sync: false});
+}
 const st = msg.stream || {};
 for (const name of Object.keys(st)) {
   const m = sources[name]; if (m != null) m.stream_to(m.properties.data, st[name], msg.rollover, {sync: false});

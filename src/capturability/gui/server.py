@@ -68,6 +68,25 @@ def no_delay(server: Any) -> None:
     tornado_app.new_connection = new_connection
 
 
+def _report_gc_pauses(min_ms: float = 2.0) -> None:
+    """Timing mode: print every garbage collection of the server that takes ``min_ms`` or more (bench/gui.py)."""
+    import gc
+    import time
+
+    started: dict[str, float] = {}
+
+    def on_gc(phase: str, info: dict[str, Any]) -> None:
+        if phase == "start":
+            started["t"] = time.perf_counter()
+        elif "t" in started:
+            ms = (time.perf_counter() - started.pop("t")) * 1000.0
+            if ms >= min_ms:
+                print(f"capturability-timing gc generation={info.get('generation')} ms={ms:.1f} "
+                      f"collected={info.get('collected')}", flush=True)
+
+    gc.callbacks.append(on_gc)
+
+
 def _configure() -> Any:
     os.environ["BOKEH_RESOURCES"] = "server"
     import panel as pn
@@ -119,6 +138,8 @@ def serve(port: int = DEFAULT_PORT, host: str = DEFAULT_HOST, open_browser: bool
                       websocket_origin=origins, title="capturability explorer", num_procs=num_procs, verbose=False, location=False,
                       check_unused_sessions_milliseconds=check_unused_sessions_ms,
                       unused_session_lifetime_milliseconds=unused_session_lifetime_ms)
+    if os.environ.get("CAPTURABILITY_GUI_TIMING", "") == "1":
+        _report_gc_pauses()
     if os.environ.get("CAPTURABILITY_GUI_NAGLE", "") != "1":
         no_delay(server)
     url = url_for(host, port)
