@@ -42,6 +42,8 @@ import capturability as cap  # noqa: E402
 from capturability.gui.engine import Parameters, initial_state  # noqa: E402
 
 pytestmark = pytest.mark.gui
+# Playwright's expect waits 5 s by default; on a loaded machine a redraw with a capture plan can take longer
+expect.set_options(timeout=20_000)
 
 BASELINE = Path(__file__).resolve().parent / "baselines" / "gui_initial.png"
 ANTHRO = {"preset": "anthropomorphic"}
@@ -67,7 +69,7 @@ def open_page(server: str, browser: Any) -> Iterator[Any]:
         ctx.route("**/*", route)
         page = ctx.new_page()
         page.set_default_timeout(TIMEOUT)
-        page.goto(server + ("?" + urlencode(query) if query else ""))
+        page.goto(server + ("?" + urlencode(query) if query else ""), timeout=120_000)  # a fresh server loads its kernels
         gh.wait_ready(page)
         return page
 
