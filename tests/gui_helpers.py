@@ -6,6 +6,7 @@ never a downloaded one, with networking features that could reach the internet s
 
 from __future__ import annotations
 
+import json
 import os
 import re
 import shutil
@@ -53,6 +54,16 @@ def chromium_available() -> bool:
     return os.path.exists(CHROMIUM) and shutil.which(CHROMIUM) is not None
 
 
+def require_browser() -> None:
+    """Skip the calling test module unless Panel, Playwright and Debian's chromium are all there (call at import)."""
+    import pytest
+
+    pytest.importorskip("panel")
+    pytest.importorskip("playwright")
+    if not chromium_available():
+        pytest.skip("Debian chromium (/usr/bin/chromium) is not installed: run `make system-deps`", allow_module_level=True)
+
+
 def launch(pw: Any) -> Any:
     """Headless Debian Chromium through Playwright (never a downloaded browser)."""
     return pw.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS, headless=True)
@@ -93,7 +104,9 @@ def gui_server(timeout: float = 60.0, info: dict[str, Any] | None = None) -> Ite
         if url is None:
             raise RuntimeError("the GUI server did not start:\n" + "".join(lines))
         # keep reading the server's output: a full pipe would block its log writes, and so the server
-        threading.Thread(target=lambda out=proc.stdout: [None for _ in out], daemon=True).start()
+        # (``info["output"]``: its lines from now on)
+        out_lines: list[str] = info.setdefault("output", []) if info is not None else []
+        threading.Thread(target=lambda out=proc.stdout: [out_lines.append(ln) for ln in out], daemon=True).start()
         yield url
     finally:
         proc.terminate()
@@ -126,3 +139,95 @@ def rss_mb(pid: int) -> float:
         if line.startswith("VmRSS:"):
             return int(line.split()[1]) / 1024
     return float("nan")
+
+
+class LightPage:
+    """A page without a browser: a ``bokeh.client`` session of the explorer that receives every message.
+
+    It speaks the Bokeh protocol over the websocket as a browser does (pulls the document, reports it
+    ready, receives and applies every patch, sends property changes) but renders nothing: the load a
+    remote user's browser puts on the server, without that browser's rendering on this machine.
+    Its own IO loop runs in a thread; changes go through :meth:`call` (run on that loop).
+    """
+
+    def __init__(self, url: str, query: dict[str, str] | None = None, timeout: float = 180.0) -> None:
+        import panel  # noqa: F401  (registers Panel's model classes for the client-side document)
+
+        self.messages = 0
+        self.acknowledge = True
+        box: dict[str, Any] = {}
+        ready = threading.Event()
+
+        def run() -> None:  # the page's own thread and event loop (the caller may be running one: Playwright's)
+            import asyncio
+
+            from bokeh.client import pull_session
+
+            asyncio.set_event_loop(asyncio.new_event_loop())
+            try:
+                box["session"] = pull_session(url=url, arguments=dict(query or {}))
+            except BaseException as exc:
+                box["error"] = exc
+                return
+            finally:
+                ready.set()
+            conn = box["session"]._connection
+
+            async def pump() -> None:
+                # bokeh.client's own loop (``loop_until_closed``) awaits itself once per message: after a few
+                # hundred messages it ends in a RecursionError. The same steps, as a loop:
+                while True:
+                    msg = await conn._pop_message()
+                    if msg is None:
+                        return
+                    if msg.msgtype == "PATCH-DOC":
+                        box["session"]._handle_patch(msg)
+
+            conn._loop.run_sync(pump)
+
+        self._thread = threading.Thread(target=run, daemon=True, name="light-page")
+        self._thread.start()
+        if not ready.wait(timeout) or "session" not in box:
+            raise RuntimeError(f"light page: no session from {url}") from box.get("error")
+        self.session = box["session"]
+        self.document = self.session.document
+        frame = self.document.select_one({"name": "frame"})
+        ack = self.document.select_one({"name": "ack"})
+
+        def received(_attr: str, _old: Any, new: Any) -> None:
+            # as the page's frame code does: read the message, acknowledge an animation frame once "drawn"
+            self.messages += 1
+            text = new["json"][0] if new.get("json") else ""
+            seq = json.loads(text).get("seq") if text else None
+            if seq is not None and ack is not None and self.acknowledge:
+                ack.data = {"seq": [seq]}
+
+        if frame is not None:
+            self.call(lambda: frame.on_change("data", received))
+        from bokeh.events import DocumentReady
+
+        self.call(lambda: self.document.callbacks.send_event(DocumentReady()))  # as BokehJS does once the page is shown
+
+    @property
+    def id(self) -> str:
+        return str(self.session.id)
+
+    def call(self, fn: Any) -> None:
+        """Run ``fn`` on this page's IO loop (thread-safe)."""
+        self.session._connection._loop.add_callback(fn)
+
+    def model(self, css_class: str) -> Any:
+        """The document's model (a widget) with the CSS class ``css_class``."""
+        found = [m for m in self.document.models if css_class in (getattr(m, "css_classes", None) or [])]
+        if len(found) != 1:
+            raise LookupError(f"{len(found)} models with the CSS class {css_class!r}")
+        return found[0]
+
+    def set(self, css_class: str, **props: Any) -> None:
+        """Set properties of a widget, as a user's click on it would (sent to the server)."""
+        m = self.model(css_class)
+        self.call(lambda: [setattr(m, k, v) for k, v in props.items()])
+
+    def close(self, timeout: float = 10.0) -> None:
+        self.call(self.session.close)
+        self._thread.join(timeout)

@@ -15,6 +15,12 @@ Panel's ``Location`` is off too (``location=False``): it parses the page's URL i
 (integers without a size bound: a 5000-digit value was an HTTP 500). The explorer reads
 the query through :meth:`Explorer.from_query` (bounded, typed errors) and keeps the
 address bar up to date in the browser.
+
+Every websocket is switched to ``TCP_NODELAY`` (:func:`no_delay`). Tornado leaves Nagle's algorithm on
+for a websocket once its HTTP upgrade is done, and Bokeh sends each message as several websocket
+frames (header, metadata, content): with Nagle on, the frames after the first wait for the
+browser's acknowledgement of the first, which a delayed ACK holds back for up to 40 ms on Linux.
+``CAPTURABILITY_GUI_NAGLE=1`` keeps Nagle on (for bench/gui.py's comparison).
 """
 
 from __future__ import annotations
@@ -23,7 +29,7 @@ import os
 import sys
 from typing import Any
 
-__all__ = ["DEFAULT_HOST", "DEFAULT_PORT", "free_port", "serve", "url_for"]
+__all__ = ["DEFAULT_HOST", "DEFAULT_PORT", "free_port", "no_delay", "serve", "url_for"]
 
 DEFAULT_HOST = "127.0.0.1"
 DEFAULT_PORT = 5006
@@ -47,6 +53,40 @@ def url_for(host: str, port: int) -> str:
     return f"http://{shown}:{port}/{APP_PATH}"
 
 
+def no_delay(server: Any) -> None:
+    """Set ``TCP_NODELAY`` on every websocket the Bokeh ``server`` accepts from now on (see the module docstring)."""
+    tornado_app = server._tornado
+    opened = tornado_app.new_connection
+
+    def new_connection(protocol: Any, socket: Any, *args: Any, **kwargs: Any) -> Any:
+        try:
+            socket.set_nodelay(True)
+        except Exception:  # the socket closed meanwhile: nothing to speed up
+            pass
+        return opened(protocol, socket, *args, **kwargs)
+
+    tornado_app.new_connection = new_connection
+
+
+def _report_gc_pauses(min_ms: float = 2.0) -> None:
+    """Timing mode: print every garbage collection of the server that takes ``min_ms`` or more (bench/gui.py)."""
+    import gc
+    import time
+
+    started: dict[str, float] = {}
+
+    def on_gc(phase: str, info: dict[str, Any]) -> None:
+        if phase == "start":
+            started["t"] = time.perf_counter()
+        elif "t" in started:
+            ms = (time.perf_counter() - started.pop("t")) * 1000.0
+            if ms >= min_ms:
+                print(f"capturability-timing gc generation={info.get('generation')} ms={ms:.1f} "
+                      f"collected={info.get('collected')}", flush=True)
+
+    gc.callbacks.append(on_gc)
+
+
 def _configure() -> Any:
     os.environ["BOKEH_RESOURCES"] = "server"
     import panel as pn
@@ -58,7 +98,8 @@ def _configure() -> Any:
 
 
 def serve(port: int = DEFAULT_PORT, host: str = DEFAULT_HOST, open_browser: bool = True, *,
-          start: bool = True, num_procs: int = 1, quiet: bool = False) -> Any:
+          start: bool = True, num_procs: int = 1, quiet: bool = False, check_unused_sessions_ms: int = 5000,
+          unused_session_lifetime_ms: int = 30000) -> Any:
     """Start the explorer's server and print its URL.
 
     Parameters
@@ -75,6 +116,9 @@ def serve(port: int = DEFAULT_PORT, host: str = DEFAULT_HOST, open_browser: bool
         Worker processes (1: sessions share one process, each with its own state).
     quiet : bool
         Do not print the URL.
+    check_unused_sessions_ms, unused_session_lifetime_ms : int
+        How often the server looks for sessions whose page is gone (ms), and how long such a session is
+        kept for a reconnect before it is destroyed and its memory released (ms).
 
     Returns
     -------
@@ -92,7 +136,12 @@ def serve(port: int = DEFAULT_PORT, host: str = DEFAULT_HOST, open_browser: bool
     origins = [f"{h}:{port}" for h in ("127.0.0.1", "localhost", host)]
     server = pn.serve({APP_PATH: create_app}, port=port, address=host, show=False, start=False,
                       websocket_origin=origins, title="capturability explorer", num_procs=num_procs, verbose=False, location=False,
-                      check_unused_sessions=5000, unused_session_lifetime=30000)
+                      check_unused_sessions_milliseconds=check_unused_sessions_ms,
+                      unused_session_lifetime_milliseconds=unused_session_lifetime_ms)
+    if os.environ.get("CAPTURABILITY_GUI_TIMING", "") == "1":
+        _report_gc_pauses()
+    if os.environ.get("CAPTURABILITY_GUI_NAGLE", "") != "1":
+        no_delay(server)
     url = url_for(host, port)
     if not quiet:
         print(f"capturability explorer running at {url}", flush=True)
