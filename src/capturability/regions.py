@@ -48,6 +48,7 @@ from shapely.geometry.base import BaseGeometry
 from . import _arcgeom as ag
 from . import _compiled, _footholds
 from .errors import InvalidParameterError, InvalidTypeError
+from .state import State as _State
 
 if TYPE_CHECKING:  # pragma: no cover
     from .models import GaitModel
@@ -117,6 +118,24 @@ class CaptureRegions:
         self.chord_tol = chord_tol
         self.footholds = footholds
         self._cache: dict[tuple[int, int], BaseGeometry] = {}
+
+    @classmethod
+    def _single(cls, model: GaitModel, state: State, n_values: tuple[float, ...], margins: np.ndarray,
+                chord_tol: float) -> CaptureRegions:
+        """The regions of one state from its margins (L,) alone (the lean single-state path)."""
+        self = cls.__new__(cls)
+        self.model = model
+        self.state = state
+        self._calc_state_ = None
+        self.n_values = n_values
+        self._data_ = None
+        self._pieces_ = None
+        margins.flags.writeable = False
+        self.margins = margins
+        self.chord_tol = chord_tol
+        self.footholds = None
+        self._cache = {}
+        return self
 
     @property
     def _calc_state(self) -> State:
@@ -495,6 +514,10 @@ def capture_regions(model: GaitModel, state: State, n_max: int = 4, *, footholds
                              f"(got {chord_tol:.6g} m): finer display polygons would need too many vertices")
     holds = None if footholds is None else _footholds.as_geometry(footholds)
     if holds is None:
+        if type(state) is _State and state._shape == ():  # type: ignore[attr-defined]
+            area = _single_margins(model, state, n_values)
+            if area is not None:
+                return CaptureRegions._single(model, state, n_values, area, float(chord_tol))
         fast = _fast_kernel(math.prod(getattr(state, "shape", ())))
         if fast is not None:  # compiled: validation, far screen and margins in one pass (regions built on first use)
             from ._fast_capture import region_margins
@@ -563,6 +586,44 @@ def _construction(model: GaitModel, state: State, n_values: tuple[float, ...]) -
 
 
 _FAST: Any = None
+
+
+def _single_margins(model: GaitModel, state: State, n_values: tuple[float, ...]) -> np.ndarray | None:
+    """Margins (L,) of one state by :func:`capturability._fast.single`, the lean path of a single call.
+
+    What depends only on the model and the levels (the foot's vertices, the kernel's parameter
+    vector, the offsets :math:`d_{N-1}`, the lunge radius) is looked up in one dictionary; the state
+    was validated when it was made, and with no CoP and no lunge in progress
+    :meth:`GaitModel.check_state` has nothing left to check. ``None`` (the general path answers) for
+    such states, without numba, or while the kernel compiles.
+    """
+    if state.cop is not None:
+        return None
+    status = state.lunge.status
+    if status == "in_progress":
+        return None
+    args = model.__dict__.get("_fast_region_single")
+    if args is None:
+        args = {}
+        object.__setattr__(model, "_fast_region_single", args)
+    got = args.get(n_values)
+    if got is None:
+        fast = _fast_kernel(1)
+        if fast is None:
+            return None
+        from ._fast_capture import region_params
+
+        data, offsets, q = region_params(model, n_values)
+        got = args[n_values] = (fast, data.foot_local, float(data.radius_available), q, offsets)
+    elif _FAST is not None or _compiled.no_numba():  # forced numpy path (tests, benchmarks), checked per call
+        return None
+    fast, foot_local, radius_available, q, offsets = got
+    cx, cy = state.com.tolist()
+    vx, vy = state.com_velocity.tolist()
+    ax, ay = state.ankle.tolist()
+    out, _ = fast.single(cx, cy, vx, vy, ax, ay, float(state.foot_yaw), float(state.time_since_step), foot_local,
+                         radius_available if status == "available" else 0.0, 0.0, 0.0, q, offsets)
+    return out  # type: ignore[no-any-return]
 
 
 def _fast_kernel(size: int = 1) -> Any:
