@@ -704,12 +704,20 @@ def _put_arc(pts: np.ndarray, c: int, ox: float, oy: float, r: float, lo: float,
         return c + 1
     n = _arc_n(lo, hi, r, chord_tol)
     d = (hi - lo) / n
-    for i in range(n + 1):
-        t = hi if i == n else lo + i * d
-        pts[c, 0] = ox + r * math.cos(t)
-        pts[c, 1] = oy + r * math.sin(t)
+    # the samples lo + i d by rotating the radius vector (one cos and sin per arc, not per sample);
+    # the ends exactly, the inner samples to round-off (relative error below n * 1e-16)
+    cd = math.cos(d)
+    sd = math.sin(d)
+    x = r * math.cos(lo)
+    y = r * math.sin(lo)
+    for _ in range(n):
+        pts[c, 0] = ox + x
+        pts[c, 1] = oy + y
+        x, y = cd * x - sd * y, sd * x + cd * y
         c += 1
-    return c
+    pts[c, 0] = ox + r * math.cos(hi)
+    pts[c, 1] = oy + r * math.sin(hi)
+    return c + 1
 
 
 @njit(cache=True)
@@ -874,7 +882,8 @@ def single_points(cx: float, cy: float, vx: float, vy: float, ax: float, ay: flo
                   chord_tol: float) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
     """Boundary points of the N-step regions (relative to the ankle) of one state given by its fields:
     status 0 and the points with their count per level; 1: region C is the whole plane (every region
-    is the step disk); 2: the state is far (every region is empty); and the offsets rho of the levels."""
+    is the step disk); 2: the state is far (every region is empty); and the offsets rho of the levels.
+    Rings of three or more points are closed (:func:`_ordered`)."""
     w = q[Q_OMEGA]
     s = FAR_SCALE
     if not math.hypot((cx * s - ax * s) + vx * (s / w), (cy * s - ay * s) + vy * (s / w)) <= q[Q_FAR] * s:
@@ -913,8 +922,9 @@ def single_points(cx: float, cy: float, vx: float, vy: float, ax: float, ay: flo
 def _ordered(pts: np.ndarray, counts: np.ndarray) -> np.ndarray:
     """Each level's points (on the boundary of a convex region) in counter-clockwise order about their
     mean, points repeated up to round-off dropped (``counts`` updated): the rings of the display polygons, as the convex
-    hull would give them (with collinear points kept)."""
-    out = np.empty_like(pts)
+    hull would give them (with collinear points kept). A ring of three or more points is closed (its first point
+    repeated at its end, counted), as :func:`shapely.from_ragged_array` takes it."""
+    out = np.empty((pts.shape[0] + counts.shape[0], 2))
     c_in = 0
     c_out = 0
     for lev in range(counts.shape[0]):
@@ -946,6 +956,10 @@ def _ordered(pts: np.ndarray, counts: np.ndarray) -> np.ndarray:
             c_out += 1
         while c_out - start > 1 and abs(out[c_out - 1, 0] - out[start, 0]) <= tol and abs(out[c_out - 1, 1] - out[start, 1]) <= tol:
             c_out -= 1
+        if c_out - start >= 3:
+            out[c_out, 0] = out[start, 0]
+            out[c_out, 1] = out[start, 1]
+            c_out += 1
         c_in += n
         counts[lev] = c_out - start
     return out[:c_out]

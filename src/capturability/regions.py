@@ -251,25 +251,35 @@ class CaptureRegions:
                 self._cache[(0, lev)] = Polygon()
             return
         counts = np.asarray(counts)
-        levels = np.nonzero(counts >= 3)[0]  # shapely wants the ring indices 0, 1, ... without gaps
+        polys = counts >= 4  # closed rings (the first point repeated at the end) of at least three points
+        levels = np.nonzero(polys)[0]
         hull_of = {}
         if len(levels):
-            starts = np.concatenate([[0], np.cumsum(counts)])
-            sel = np.concatenate([np.arange(starts[lev], starts[lev + 1]) for lev in levels])
-            idx = np.repeat(np.arange(len(levels)), counts[levels])
-            rings = shapely.linearrings(pts[sel] + self.state.ankle, indices=idx)
-            hull_of = dict(zip(levels.tolist(), shapely.polygons(rings).tolist(), strict=True))
+            starts = np.zeros(len(counts) + 1, dtype=np.int64)
+            np.cumsum(counts, out=starts[1:])
+            first, last = int(levels[0]), int(levels[-1])
+            if last - first + 1 == len(levels):  # one run of rings (the usual case): a slice, no copy
+                coords, offsets = pts[starts[first]:starts[last + 1]], starts[first:last + 2] - starts[first]
+            else:  # the rings only (shapely wants them contiguous)
+                coords = np.concatenate([pts[starts[lev]:starts[lev + 1]] for lev in levels])
+                offsets = np.zeros(len(levels) + 1, dtype=np.int64)
+                np.cumsum(counts[levels], out=offsets[1:])
+            # one vectorised call, the rings known to be valid (convex, counter-clockwise, closed): no hull, no make_valid
+            geoms = shapely.from_ragged_array(shapely.GeometryType.POLYGON, coords + self.state.ankle,
+                                              (offsets, np.arange(len(levels) + 1, dtype=np.int64)))
+            hull_of = dict(zip(levels.tolist(), geoms.tolist(), strict=True))
         point_foot = self.model.foot_or_none is None
         for lev in range(len(self.n_values)):
             if point_foot and rhos[lev] <= 0.0:  # no offset: a segment on the ICP ray (as _region_geometry)
                 s0 = int(np.sum(counts[:lev]))
                 if counts[lev] == 2:  # from region A outwards to the step circle, as the reference's segment
                     ends = pts[s0:s0 + 2]
-                    if np.hypot(*ends[0]) > np.hypot(*ends[1]):
+                    x0, y0, x1, y1 = ends.ravel().tolist()
+                    if math.hypot(x0, y0) > math.hypot(x1, y1):
                         ends = ends[::-1]
                     self._cache[(0, lev)] = LineString(ends + self.state.ankle)
                 continue  # else a point or nothing: _region_geometry
-            h = hull_of.get(lev) if counts[lev] >= 3 else None
+            h = hull_of.get(lev)
             self._cache[(0, lev)] = h if isinstance(h, Polygon) else Polygon()
 
     def __getitem__(self, n: Any) -> Any:
