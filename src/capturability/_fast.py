@@ -37,30 +37,30 @@ def _fan_angles(a0: float, phi: float, length: float) -> np.ndarray:
 
 
 @njit(cache=True)
-def _wedge(xi: np.ndarray, radius: float, foot: np.ndarray, k: float, length: float, mode: int, a_0: float,
+def _wedge(cx: float, cy: float, radius: float, foot: np.ndarray, k: float, length: float, mode: int, a_0: float,
            phi_0: float) -> np.ndarray:
     """Wedge polygon W (region C = W ⊕ disk(delta)) of one state, world frame.
 
-    ``mode`` 0: the cone of lines of sight from the foot through the lunge disk about ``xi``
+    ``mode`` 0: the cone of lines of sight from the foot through the lunge disk about ``(cx, cy)``
     (not 0-step capturable); 1: the cone of directions [a_0, a_0 + phi_0] (a 0-step capturable
-    state on the foot's boundary, ``xi`` the point on it); 2: the point cone (point foot).
+    state on the foot's boundary, ``(cx, cy)`` the point on it); 2: the point cone (point foot).
     """
     n = foot.shape[0]
     a = np.empty((n, 2))
     for i in range(n):
-        a[i, 0] = (1.0 + k) * xi[0] - k * foot[i, 0]
-        a[i, 1] = (1.0 + k) * xi[1] - k * foot[i, 1]
+        a[i, 0] = (1.0 + k) * cx - k * foot[i, 0]
+        a[i, 1] = (1.0 + k) * cy - k * foot[i, 1]
     if mode == 1:
         fan = _fan_angles(a_0, phi_0, length)
     elif mode == 2:
         fan = np.zeros((2, 2))
     else:
-        fan = _fan_generic(xi, radius, foot, length)
+        fan = _fan_generic(cx, cy, radius, foot, length)
     return _sum(a, fan)
 
 
 @njit(cache=True)
-def _fan_generic(xi: np.ndarray, radius: float, foot: np.ndarray, length: float) -> np.ndarray:
+def _fan_generic(x: float, y: float, radius: float, foot: np.ndarray, length: float) -> np.ndarray:
     """Fan of the cone of lines of sight (same layout as _geometry.cone_fan)."""
     n = foot.shape[0]
     # cone of lines of sight
@@ -69,8 +69,8 @@ def _fan_generic(xi: np.ndarray, radius: float, foot: np.ndarray, length: float)
     for i in range(n):
         mx += foot[i, 0]
         my += foot[i, 1]
-    rx = xi[0] - mx / n
-    ry = xi[1] - my / n
+    rx = x - mx / n
+    ry = y - my / n
     rn = math.sqrt(rx * rx + ry * ry)
     if rn > 0:
         rx /= rn
@@ -84,8 +84,8 @@ def _fan_generic(xi: np.ndarray, radius: float, foot: np.ndarray, length: float)
         ihi = 0
         tlx = tly = thx = thy = 0.0
         for i in range(n):
-            wx = xi[0] - foot[i, 0]
-            wy = xi[1] - foot[i, 1]
+            wx = x - foot[i, 0]
+            wy = y - foot[i, 1]
             w2 = wx * wx + wy * wy
             sn = radius / math.sqrt(w2)
             cs = math.sqrt(max(1.0 - sn * sn, 0.0))
@@ -102,8 +102,8 @@ def _fan_generic(xi: np.ndarray, radius: float, foot: np.ndarray, length: float)
                 thx = ux
                 thy = uy
         for i in (ilo, ihi):
-            wx = xi[0] - foot[i, 0]
-            wy = xi[1] - foot[i, 1]
+            wx = x - foot[i, 0]
+            wy = y - foot[i, 1]
             rel = math.atan2(rx * wy - ry * wx, rx * wx + ry * wy)
             wn = math.sqrt(wx * wx + wy * wy)
             q = radius / wn if wn > 0 else 1.0
@@ -112,8 +112,8 @@ def _fan_generic(xi: np.ndarray, radius: float, foot: np.ndarray, length: float)
             hi = max(hi, rel + half)
     elif radius > 0 or n == 1:
         for i in range(n):
-            wx = xi[0] - foot[i, 0]
-            wy = xi[1] - foot[i, 1]
+            wx = x - foot[i, 0]
+            wy = y - foot[i, 1]
             rel = math.atan2(rx * wy - ry * wx, rx * wx + ry * wy)
             wn = math.sqrt(wx * wx + wy * wy)
             q = radius / wn if wn > 0 else 1.0
@@ -126,15 +126,15 @@ def _fan_generic(xi: np.ndarray, radius: float, foot: np.ndarray, length: float)
         ilo = 0
         ihi = 0
         for i in range(1, n):
-            wx = xi[0] - foot[i, 0]
-            wy = xi[1] - foot[i, 1]
-            if (xi[0] - foot[ilo, 0]) * wy - (xi[1] - foot[ilo, 1]) * wx < 0:
+            wx = x - foot[i, 0]
+            wy = y - foot[i, 1]
+            if (x - foot[ilo, 0]) * wy - (y - foot[ilo, 1]) * wx < 0:
                 ilo = i
-            if (xi[0] - foot[ihi, 0]) * wy - (xi[1] - foot[ihi, 1]) * wx > 0:
+            if (x - foot[ihi, 0]) * wy - (y - foot[ihi, 1]) * wx > 0:
                 ihi = i
         for i in (ilo, ihi):
-            wx = xi[0] - foot[i, 0]
-            wy = xi[1] - foot[i, 1]
+            wx = x - foot[i, 0]
+            wy = y - foot[i, 1]
             rel = math.atan2(rx * wy - ry * wx, rx * wx + ry * wy)
             lo = min(lo, rel)
             hi = max(hi, rel)
@@ -212,9 +212,10 @@ def _sum(a: np.ndarray, fan: np.ndarray) -> np.ndarray:
     """
     n = a.shape[0]
     m = fan.shape[0]
-    ex = np.empty(n + m)
-    ey = np.empty(n + m)
-    ang = np.empty(n + m)
+    work = np.empty((3, n + m))  # edge vectors and pseudo-angles (one allocation)
+    ex = work[0]
+    ey = work[1]
+    ang = work[2]
     tail = np.empty(n + m, dtype=np.int64)
     na, sa = _edges(a, ex, ey, ang, tail, 0)
     if na == 0:  # a point
@@ -287,6 +288,59 @@ def _record(cross_ang: np.ndarray, cross_kind: np.ndarray, nc: int, x: float, y:
 
 
 @njit(cache=True)
+def _edge_frame(p: np.ndarray, R: float, elen: np.ndarray, nx: np.ndarray, ny: np.ndarray,
+                valid: np.ndarray) -> tuple[bool, int, float]:
+    """Length, outer unit normal and validity (not of zero length up to round-off) of every edge of the
+    polygon ``p``; returns whether any edge is valid, the last valid one and twice the signed area."""
+    m = p.shape[0]
+    scale = R
+    for j in range(m):
+        scale = max(scale, abs(p[j, 0]), abs(p[j, 1]))
+    area2 = 0.0
+    any_valid = False
+    last = -1
+    for j in range(m):
+        jn = (j + 1) % m
+        ex = p[jn, 0] - p[j, 0]
+        ey = p[jn, 1] - p[j, 1]
+        area2 += p[j, 0] * p[jn, 1] - p[jn, 0] * p[j, 1]
+        ln = math.sqrt(ex * ex + ey * ey)
+        elen[j] = ln
+        valid[j] = ln > 1e-13 * scale
+        s = ln if valid[j] else 1.0
+        nx[j] = ey / s
+        ny[j] = -ex / s
+        if valid[j]:
+            any_valid = True
+            last = j
+    return any_valid, last, area2
+
+
+@njit(cache=True)
+def _clip_edge(p: np.ndarray, j: int, jn: int, rho: float, nx: float, ny: float, elen: float,
+               R: float) -> tuple[bool, float, float, float, float]:
+    """The edge p_j p_jn offset by rho along its outer normal (nx, ny), clipped to the disk(0, R):
+    whether a part is inside, and its ends (the chord of the line through the disk, by the roots of
+    a quadratic in the edge parameter)."""
+    s0x = p[j, 0] + rho * nx
+    s0y = p[j, 1] + rho * ny
+    dx = p[jn, 0] - p[j, 0]
+    dy = p[jn, 1] - p[j, 1]
+    a = elen * elen
+    b = s0x * dx + s0y * dy
+    c = s0x * s0x + s0y * s0y - R * R
+    disc = b * b - a * c
+    if disc < 0:
+        return False, 0.0, 0.0, 0.0, 0.0
+    sq = math.sqrt(disc)
+    lo = max((-b - sq) / a, 0.0)
+    hi = min((-b + sq) / a, 1.0)
+    if lo > hi:
+        return False, 0.0, 0.0, 0.0, 0.0
+    return True, s0x + lo * dx, s0y + lo * dy, s0x + hi * dx, s0y + hi * dy
+
+
+@njit(cache=True)
 def _areas(p: np.ndarray, rhos: np.ndarray, R: float) -> np.ndarray:
     """Exact areas of (P ⊕ disk(rho)) ∩ disk(0, R) for each rho (P relative to the circle centre).
 
@@ -297,48 +351,37 @@ def _areas(p: np.ndarray, rhos: np.ndarray, R: float) -> np.ndarray:
     with no square root or angle; only the pieces near the circle are clipped as in the reference.
     """
     m = p.shape[0]
-    scale = R
-    for j in range(m):
-        scale = max(scale, abs(p[j, 0]), abs(p[j, 1]))
-    elen = np.empty(m)
-    nx = np.empty(m)
-    ny = np.empty(m)
-    h = np.empty(m)  # n_j . p_j: signed distance of the edge line from the centre
-    d2 = np.empty(m)
-    dist = np.empty(m)
-    segc = np.empty(m)
-    valid = np.empty(m, dtype=np.bool_)
-    area2 = 0.0
-    any_valid = False
-    last = -1
+    work = np.empty((11, m))  # the per-piece quantities below (one allocation)
+    elen = work[0]
+    nx = work[1]
+    ny = work[2]
+    h = work[3]  # n_j . p_j: signed distance of the edge line from the centre
+    d2 = work[4]
+    dist = work[5]
+    segc = work[6]
+    span = work[7]
+    psi = work[8]
+    phi0 = work[9]
+    flags = np.empty((2, m), dtype=np.bool_)
+    valid = flags[0]
+    arc_valid = flags[1]
+    any_valid, last, area2 = _edge_frame(p, R, elen, nx, ny, valid)
     for j in range(m):
         jn = (j + 1) % m
-        ex = p[jn, 0] - p[j, 0]
-        ey = p[jn, 1] - p[j, 1]
-        cr = p[j, 0] * p[jn, 1] - p[jn, 0] * p[j, 1]
-        area2 += cr
-        segc[j] = 0.5 * cr
-        ln = math.sqrt(ex * ex + ey * ey)
-        elen[j] = ln
-        valid[j] = ln > 1e-13 * scale
-        s = ln if valid[j] else 1.0
-        nx[j] = ey / s
-        ny[j] = -ex / s
+        segc[j] = 0.5 * (p[j, 0] * p[jn, 1] - p[jn, 0] * p[j, 1])
         h[j] = nx[j] * p[j, 0] + ny[j] * p[j, 1]
         d2[j] = p[j, 0] * p[j, 0] + p[j, 1] * p[j, 1]
         dist[j] = math.sqrt(d2[j])
-        if valid[j]:
-            any_valid = True
-            last = j
     # vertex arcs: from the normal of the previous valid edge to that of edge j (span in [0, pi])
-    prv = np.empty(m, dtype=np.int64)
-    span = np.full(m, -1.0)  # computed on first use (-1: not yet)
-    psi = np.full(m, 1e300)  # angle of p_j and of the previous normal, on first use
-    phi0 = np.empty(m)
-    arc_valid = valid.copy()
+    ints = np.empty(7 * m + 2, dtype=np.int64)
+    prv = ints[:m]
+    cross_kind = ints[m:]
     prev = last
     for j in range(m):
         prv[j] = prev if prev >= 0 else 0
+        span[j] = -1.0  # computed on first use (-1: not yet)
+        psi[j] = 1e300  # angle of p_j and of the previous normal, on first use
+        arc_valid[j] = valid[j]
         if valid[j]:
             prev = j
     point_only = not any_valid
@@ -352,7 +395,6 @@ def _areas(p: np.ndarray, rhos: np.ndarray, R: float) -> np.ndarray:
     r_in2 = r_in * r_in
     r_out2 = (R + 2.0 * tol) * (R + 2.0 * tol)
     cross_ang = np.empty(6 * m + 2)
-    cross_kind = np.empty(6 * m + 2, dtype=np.int64)
     for lev in range(L):
         rho = rhos[lev]
         total = 0.0
@@ -367,25 +409,9 @@ def _areas(p: np.ndarray, rhos: np.ndarray, R: float) -> np.ndarray:
             if d2[j] + q < r_in2 and d2[jn] + q < r_in2:  # inside the circle: the closed form
                 total += segc[j] + 0.5 * rho * elen[j]
                 continue
-            s0x = p[j, 0] + rho * nx[j]
-            s0y = p[j, 1] + rho * ny[j]
-            dx = p[jn, 0] - p[j, 0]
-            dy = p[jn, 1] - p[j, 1]
-            a = elen[j] * elen[j]
-            b = s0x * dx + s0y * dy
-            c = s0x * s0x + s0y * s0y - R * R
-            disc = b * b - a * c
-            if disc < 0:
+            hit, ax, ay, bx, by = _clip_edge(p, j, jn, rho, nx[j], ny[j], elen[j], R)
+            if not hit:
                 continue
-            sq = math.sqrt(disc)
-            lo = max((-b - sq) / a, 0.0)
-            hi = min((-b + sq) / a, 1.0)
-            if lo > hi:
-                continue
-            ax = s0x + lo * dx
-            ay = s0y + lo * dy
-            bx = s0x + hi * dx
-            by = s0y + hi * dy
             total += 0.5 * (ax * by - ay * bx)
             nc = _record(cross_ang, cross_kind, nc, ax, ay, R, tol, 1)
             nc = _record(cross_ang, cross_kind, nc, bx, by, R, tol, -1)
@@ -512,7 +538,8 @@ def _prepare(xi: np.ndarray, radius: float, ankle: np.ndarray, foot: np.ndarray,
     (region C = W ⊕ disk(delta)), the cases of models.GaitModel._wedge."""
     n = foot.shape[0]
     # 0-step capturable: the effective-ICP disk meets the foot (the cases of models.GaitModel._wedge)
-    centre = xi.copy()
+    cx = xi[0]
+    cy = xi[1]
     depth = 0.0
     jb = 0
     sb = 0.0
@@ -562,8 +589,8 @@ def _prepare(xi: np.ndarray, radius: float, ankle: np.ndarray, foot: np.ndarray,
             a_0 = math.atan2(xi[1] - py, xi[0] - px) - 0.5 * math.pi
             phi_0 = math.pi
         elif n == 1:
-            centre[0] = foot[0, 0]
-            centre[1] = foot[0, 1]
+            cx = foot[0, 0]
+            cy = foot[0, 1]
             if radius > 0:
                 mode = 1  # pragma: no cover - only for a lunge disk thinner than tol_b
                 a_0 = 0.0
@@ -571,8 +598,8 @@ def _prepare(xi: np.ndarray, radius: float, ankle: np.ndarray, foot: np.ndarray,
             else:
                 mode = 2
         else:
-            centre[0] = qx
-            centre[1] = qy
+            cx = qx
+            cy = qy
             mode = 1
             jn = (jb + 1) % n
             if sb <= tol_b or lb - sb <= tol_b:  # on a vertex: the wedge of the continued edges
@@ -588,11 +615,11 @@ def _prepare(xi: np.ndarray, radius: float, ankle: np.ndarray, foot: np.ndarray,
     delta = radius * (1.0 + k)
     reach = 0.0
     for i in range(n):
-        ax = (1.0 + k) * centre[0] - k * foot[i, 0] - ankle[0]
-        ay = (1.0 + k) * centre[1] - k * foot[i, 1] - ankle[1]
+        ax = (1.0 + k) * cx - k * foot[i, 0] - ankle[0]
+        ay = (1.0 + k) * cy - k * foot[i, 1] - ankle[1]
         reach = max(reach, math.sqrt(ax * ax + ay * ay))
     reach += delta
-    w = _wedge(centre, radius, foot, k, window + 2.0 * reach + z0, mode, a_0, phi_0)
+    w = _wedge(cx, cy, radius, foot, k, window + 2.0 * reach + z0, mode, a_0, phi_0)
     for i in range(w.shape[0]):
         w[i, 0] -= ankle[0]
         w[i, 1] -= ankle[1]
@@ -607,26 +634,23 @@ FAR_SCALE = 0.0625  # the far screen's scale (models.GaitModel._far_screen)
 
 
 @njit(cache=True)
-def _state(cx: float, cy: float, vx: float, vy: float, ax: float, ay: float, yaw: float, tss: float,
-           foot_local: np.ndarray, radius: float, rhox: float, rhoy: float, q: np.ndarray, offsets: np.ndarray,
-           xi: np.ndarray, ankle: np.ndarray, feet: np.ndarray, out: np.ndarray) -> bool:
-    """Margins of one state from its fields into ``out`` (L,); returns whether the state is far.
-
-    The far screen of :meth:`GaitModel._far_screen` (an ICP beyond the far bound is not capturable:
-    zero margins), then the inputs of :func:`_one` as the reference makes them (``GaitModel._effective_icp``,
-    ``_foot_world``: the foot rotated by the yaw as ``foot.rotation`` does), in the buffers
-    ``xi``, ``ankle``, ``feet``.
-    """
+def _far(cx: float, cy: float, vx: float, vy: float, ax: float, ay: float, q: np.ndarray) -> bool:
+    """The far screen of :meth:`GaitModel._far_screen`: an ICP beyond the far bound is never capturable."""
     w = q[Q_OMEGA]
     s = FAR_SCALE
     rx = (cx * s - ax * s) + vx * (s / w)
     ry = (cy * s - ay * s) + vy * (s / w)
-    if not math.hypot(rx, ry) <= q[Q_FAR] * s:
-        for i in range(out.shape[0]):
-            out[i] = 0.0
-        return True
-    xi[0] = cx + vx / w - rhox
-    xi[1] = cy + vy / w - rhoy
+    return not math.hypot(rx, ry) <= q[Q_FAR] * s
+
+
+@njit(cache=True)
+def _inputs(cx: float, cy: float, vx: float, vy: float, ax: float, ay: float, yaw: float, tss: float,
+            foot_local: np.ndarray, rhox: float, rhoy: float, q: np.ndarray, xi: np.ndarray, ankle: np.ndarray,
+            feet: np.ndarray) -> float:
+    """The kernel inputs of one state into ``xi`` (effective ICP), ``ankle`` and ``feet`` (the foot in the
+    world frame, rotated by the yaw as ``foot.rotation`` does); returns k = e^{omega0 t_r} - 1."""
+    xi[0] = cx + vx / q[Q_OMEGA] - rhox
+    xi[1] = cy + vy / q[Q_OMEGA] - rhoy
     ankle[0] = ax
     ankle[1] = ay
     n = foot_local.shape[0]
@@ -641,7 +665,25 @@ def _state(cx: float, cy: float, vx: float, vy: float, ax: float, ay: float, yaw
             fy = foot_local[i, 1]
             feet[i, 0] = (c * fx - sn * fy) + ax
             feet[i, 1] = (sn * fx + c * fy) + ay
-    k = math.expm1(w * max(0.0, q[Q_DT] - tss))
+    return math.expm1(q[Q_OMEGA] * max(0.0, q[Q_DT] - tss))
+
+
+@njit(cache=True)
+def _state(cx: float, cy: float, vx: float, vy: float, ax: float, ay: float, yaw: float, tss: float,
+           foot_local: np.ndarray, radius: float, rhox: float, rhoy: float, q: np.ndarray, offsets: np.ndarray,
+           xi: np.ndarray, ankle: np.ndarray, feet: np.ndarray, out: np.ndarray) -> bool:
+    """Margins of one state from its fields into ``out`` (L,); returns whether the state is far.
+
+    The far screen of :meth:`GaitModel._far_screen` (an ICP beyond the far bound is not capturable:
+    zero margins), then the inputs of :func:`_one` as the reference makes them (``GaitModel._effective_icp``,
+    ``_foot_world``: the foot rotated by the yaw as ``foot.rotation`` does), in the buffers
+    ``xi``, ``ankle``, ``feet``.
+    """
+    if _far(cx, cy, vx, vy, ax, ay, q):
+        for i in range(out.shape[0]):
+            out[i] = 0.0
+        return True
+    k = _inputs(cx, cy, vx, vy, ax, ay, yaw, tss, foot_local, rhox, rhoy, q, xi, ankle, feet)
     res = _one(xi, radius, ankle, feet, k, q[Q_LMAX], q[Q_Z0], offsets, q[Q_WINDOW], q[Q_TOLB])
     for i in range(out.shape[0]):
         out[i] = res[i]
@@ -728,30 +770,12 @@ def _points(p: np.ndarray, rhos: np.ndarray, R: float, chord_tol: float) -> tupl
     the number of points of each level."""
     m = p.shape[0]
     L = rhos.shape[0]
-    scale = R
-    for j in range(m):
-        scale = max(scale, abs(p[j, 0]), abs(p[j, 1]))
-    elen = np.empty(m)
-    nx = np.empty(m)
-    ny = np.empty(m)
+    work = np.empty((3, m))
+    elen = work[0]
+    nx = work[1]
+    ny = work[2]
     valid = np.empty(m, dtype=np.bool_)
-    any_valid = False
-    last = -1
-    area2 = 0.0
-    for j in range(m):
-        jn = (j + 1) % m
-        ex = p[jn, 0] - p[j, 0]
-        ey = p[jn, 1] - p[j, 1]
-        area2 += p[j, 0] * p[jn, 1] - p[jn, 0] * p[j, 1]
-        ln = math.sqrt(ex * ex + ey * ey)
-        elen[j] = ln
-        valid[j] = ln > 1e-13 * scale
-        s = ln if valid[j] else 1.0
-        nx[j] = ey / s
-        ny[j] = -ex / s
-        if valid[j]:
-            any_valid = True
-            last = j
+    any_valid, last, area2 = _edge_frame(p, R, elen, nx, ny, valid)
     start = np.empty(m)
     span = np.empty(m)
     arc_valid = valid.copy()
@@ -785,25 +809,9 @@ def _points(p: np.ndarray, rhos: np.ndarray, R: float, chord_tol: float) -> tupl
             if not valid[j]:
                 continue
             jn = (j + 1) % m
-            s0x = p[j, 0] + rho * nx[j]
-            s0y = p[j, 1] + rho * ny[j]
-            dx = p[jn, 0] - p[j, 0]
-            dy = p[jn, 1] - p[j, 1]
-            a = elen[j] * elen[j]
-            b = s0x * dx + s0y * dy
-            cc = s0x * s0x + s0y * s0y - R * R
-            disc = b * b - a * cc
-            if disc < 0:
+            hit, ax, ay, bx, by = _clip_edge(p, j, jn, rho, nx[j], ny[j], elen[j], R)
+            if not hit:
                 continue
-            sq = math.sqrt(disc)
-            lo = max((-b - sq) / a, 0.0)
-            hi = min((-b + sq) / a, 1.0)
-            if lo > hi:
-                continue
-            ax = s0x + lo * dx
-            ay = s0y + lo * dy
-            bx = s0x + hi * dx
-            by = s0y + hi * dy
             pts[c, 0] = ax
             pts[c, 1] = ay
             pts[c + 1, 0] = bx
@@ -884,30 +892,12 @@ def single_points(cx: float, cy: float, vx: float, vy: float, ax: float, ay: flo
     status 0 and the points with their count per level; 1: region C is the whole plane (every region
     is the step disk); 2: the state is far (every region is empty); and the offsets rho of the levels.
     Rings of three or more points are closed (:func:`_ordered`)."""
-    w = q[Q_OMEGA]
-    s = FAR_SCALE
-    if not math.hypot((cx * s - ax * s) + vx * (s / w), (cy * s - ay * s) + vy * (s / w)) <= q[Q_FAR] * s:
+    if _far(cx, cy, vx, vy, ax, ay, q):
         return 2, np.zeros((0, 2)), np.zeros(0, dtype=np.int64), np.zeros(0)
     xi = np.empty(2)
     ankle = np.empty(2)
-    n = foot_local.shape[0]
-    feet = np.empty((n, 2))
-    xi[0] = cx + vx / w - rhox
-    xi[1] = cy + vy / w - rhoy
-    ankle[0] = ax
-    ankle[1] = ay
-    if n == 1:
-        feet[0, 0] = ax
-        feet[0, 1] = ay
-    else:
-        c = math.cos(yaw)
-        sn = math.sin(yaw)
-        for i in range(n):
-            fx = foot_local[i, 0]
-            fy = foot_local[i, 1]
-            feet[i, 0] = (c * fx - sn * fy) + ax
-            feet[i, 1] = (sn * fx + c * fy) + ay
-    k = math.expm1(w * max(0.0, q[Q_DT] - tss))
+    feet = np.empty((foot_local.shape[0], 2))
+    k = _inputs(cx, cy, vx, vy, ax, ay, yaw, tss, foot_local, rhox, rhoy, q, xi, ankle, feet)
     plane, wedge, delta = _prepare(xi, radius, ankle, feet, k, q[Q_Z0], q[Q_WINDOW], q[Q_TOLB])
     if plane:
         return 1, np.zeros((0, 2)), np.zeros(0, dtype=np.int64), np.zeros(0)
