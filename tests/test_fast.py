@@ -3,31 +3,22 @@
 from __future__ import annotations
 
 import math
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 import capturability as cap
-from capturability import _arcgeom as ag
 from capturability import regions as rg
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from region_helpers import captured_batch, numpy_margins, random_batch  # noqa: E402
 
 pytest.importorskip("numba", reason="numba not installed: the compiled kernel is optional")
 
 ANTHRO = cap.presets.anthropomorphic()
 MODELS = [ANTHRO.point_foot(), ANTHRO.without_reaction_mass(), ANTHRO, ANTHRO.reaction_mass_point_foot()]
-
-
-def numpy_margins(model: cap.GaitModel, state: cap.State, n_max: int) -> np.ndarray:
-    n_values = rg._n_values(n_max)
-    data, p = rg._construction(model, state, n_values)
-    area = ag.area(p)[:, 1:]
-    return np.where(data["plane"][:, None], math.pi * model.l_max**2, area).reshape(state.shape + (len(n_values),))
-
-
-def random_batch(rng: np.random.Generator, n: int, lunge: cap.Lunge, time: float = 0.0) -> cap.State:
-    return cap.State(com=rng.normal(0, 0.1, (n, 2)), com_velocity=rng.normal(0, 0.7, (n, 2)), ankle=rng.normal(0, 0.2, (n, 2)),
-                     foot_yaw=rng.uniform(-math.pi, math.pi, n), time_since_step=rng.choice([0.0, 0.1, 0.3, 0.5], n),
-                     lunge=lunge, time=time)
 
 
 @pytest.mark.parametrize("model", MODELS, ids=lambda m: m.name)
@@ -61,26 +52,6 @@ def test_numpy_path_can_be_forced(monkeypatch: pytest.MonkeyPatch) -> None:
     slow = ANTHRO.capture_regions(s)
     assert slow._data_ is not None
     assert np.allclose(fast, slow.margins, rtol=0, atol=1e-12)
-
-
-def captured_batch(model: cap.GaitModel, rng: np.random.Generator, n: int, lunge: cap.Lunge) -> cap.State:
-    """States whose effective ICP sits in the foot: on edges, on vertices, inside, at the ankle."""
-    ankle = rng.normal(0, 0.2, (n, 2))
-    yaw = rng.uniform(-math.pi, math.pi, n)
-    foot = model.foot_or_none
-    if foot is None:
-        local = np.zeros((n, 2))
-    else:
-        v = foot.vertices
-        i = rng.integers(0, len(v), n)
-        t = rng.choice([0.0, 0.0, 0.3, 0.5, 1.0], n)  # vertices, edge points
-        local = v[i] + t[:, None] * (np.roll(v, -1, axis=0)[i] - v[i])
-        inner = rng.uniform(0, 1, n) < 0.2
-        local[inner] = 0.5 * local[inner]  # some interior points
-    c, s = np.cos(yaw), np.sin(yaw)
-    p = ankle + np.stack([c * local[:, 0] - s * local[:, 1], s * local[:, 0] + c * local[:, 1]], -1)
-    return cap.State(com=p, com_velocity=np.zeros((n, 2)), ankle=ankle, foot_yaw=yaw,
-                     time_since_step=rng.choice([0.0, 0.1, 0.5], n), lunge=lunge)
 
 
 @pytest.mark.parametrize("model", MODELS, ids=lambda m: m.name)

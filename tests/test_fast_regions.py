@@ -5,6 +5,8 @@ and against independent constructions, on the edge classes: already captured, on
 from __future__ import annotations
 
 import math
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -13,8 +15,10 @@ from hypothesis import strategies as st
 from shapely.geometry import Point, Polygon
 
 import capturability as cap
-from capturability import _arcgeom as ag
 from capturability import regions as rg
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from region_helpers import captured_batch, numpy_margins, random_batch  # noqa: E402
 
 pytest.importorskip("numba", reason="numba not installed: the compiled kernel is optional")
 
@@ -31,39 +35,6 @@ def _compiled_ready() -> None:
     from capturability import _compiled
 
     assert _compiled.wait("_fast") is not None
-
-
-def numpy_margins(model: cap.GaitModel, state: cap.State, n_max: int) -> np.ndarray:
-    n_values = rg._n_values(n_max)
-    data, p = rg._construction(model, state, n_values)
-    area = ag.area(p)[:, 1:]
-    return np.where(data["plane"][:, None], math.pi * model.l_max**2, area).reshape(state.shape + (len(n_values),))
-
-
-def random_batch(rng: np.random.Generator, n: int, lunge: cap.Lunge, time: float = 0.0) -> cap.State:
-    return cap.State(com=rng.normal(0, 0.1, (n, 2)), com_velocity=rng.normal(0, 0.7, (n, 2)), ankle=rng.normal(0, 0.2, (n, 2)),
-                     foot_yaw=rng.uniform(-math.pi, math.pi, n), time_since_step=rng.choice([0.0, 0.1, 0.3, 0.5], n),
-                     lunge=lunge, time=time)
-
-
-def captured_batch(model: cap.GaitModel, rng: np.random.Generator, n: int, lunge: cap.Lunge) -> cap.State:
-    """States whose effective ICP sits in the foot: on edges, on vertices, inside, at the ankle."""
-    ankle = rng.normal(0, 0.2, (n, 2))
-    yaw = rng.uniform(-math.pi, math.pi, n)
-    foot = model.foot_or_none
-    if foot is None:
-        local = np.zeros((n, 2))
-    else:
-        v = foot.vertices
-        i = rng.integers(0, len(v), n)
-        t = rng.choice([0.0, 0.0, 0.3, 0.5, 1.0], n)  # vertices, edge points
-        local = v[i] + t[:, None] * (np.roll(v, -1, axis=0)[i] - v[i])
-        inner = rng.uniform(0, 1, n) < 0.2
-        local[inner] = 0.5 * local[inner]  # some interior points
-    c, s = np.cos(yaw), np.sin(yaw)
-    p = ankle + np.stack([c * local[:, 0] - s * local[:, 1], s * local[:, 0] + c * local[:, 1]], -1)
-    return cap.State(com=p, com_velocity=np.zeros((n, 2)), ankle=ankle, foot_yaw=yaw,
-                     time_since_step=rng.choice([0.0, 0.1, 0.5], n), lunge=lunge)
 
 
 def _tol(model: cap.GaitModel) -> float:
@@ -207,3 +178,76 @@ def test_numpy_path_geometry_unchanged_when_forced(monkeypatch: pytest.MonkeyPat
     assert slow._data_ is not None
     for n in slow.n_values:
         assert fast[n].symmetric_difference(slow[n]).area <= 1e-9
+
+
+def _general_path_margins(model: cap.GaitModel, s: cap.State, n_max: int) -> np.ndarray:
+    """The margins of the general compiled path (validation and kernel inputs by _fast_capture.region_margins)."""
+    from capturability._fast_capture import region_margins
+
+    return region_margins(model, s, rg._n_values(n_max))[0][0]
+
+
+@pytest.mark.parametrize("model", MODELS, ids=IDS)
+def test_lean_single_state_path_equals_general_path_and_numpy(model: cap.GaitModel) -> None:
+    """The lean single-state path (regions._single_margins) gives the general compiled path's numbers
+    exactly and numpy's to 1e-12, on random, 0-step capturable (edge, vertex, inside), far and at-the-limit
+    states; states it does not take (a CoP, a lunge in progress) still get the reference's numbers."""
+    rng = np.random.default_rng(21)
+    lg = cap.Lunge.used() if model.has_reaction_mass else cap.Lunge.available()
+    rand = _scaled(model, random_batch(rng, 30, cap.Lunge.available()))
+    capt = captured_batch(model, rng, 20, lg)
+    dist = model.l_max + model._d_no_lunge(1)  # exactly at the 2-step limit (point-like ICP, step allowed)
+    edge = [cap.State(com=(dist, 0.0), com_velocity=(0.0, 0.0), time_since_step=model.dt_step, lunge=cap.Lunge.used()),
+            cap.State(com=(1e200, 0.0), com_velocity=(0.0, 0.0)), cap.State(com=(0.0, 0.0), com_velocity=(1e300, -1e300))]
+    states = [rand[i] for i in range(30)] + [capt[i] for i in range(20)] + edge
+    for s in states:
+        for n_max in (1, 4):
+            lean = rg._single_margins(model, s, rg._n_values(n_max))
+            assert lean is not None
+            got = model.capture_regions(s, n_max=n_max)
+            np.testing.assert_array_equal(got.margins, lean)
+            np.testing.assert_array_equal(lean, _general_path_margins(model, s, n_max))
+            np.testing.assert_allclose(lean, numpy_margins(model, model._tame_far_states(s), n_max).reshape(-1),
+                                       rtol=0, atol=_tol(model))
+    # not taken by the lean path: the general path answers (same numbers as numpy)
+    others = [cap.State(com=(0.01, 0.0), com_velocity=(0.2, 0.1), cop=(0.0, 0.0))]
+    if model.has_reaction_mass:
+        others.append(cap.State(com=(0.0, 0.0), com_velocity=(0.9, -0.4), lunge=cap.Lunge.in_progress(0.0, 0.4), time=0.1))
+    for s in others:
+        assert rg._single_margins(model, s, rg._n_values(4)) is None
+        np.testing.assert_allclose(model.capture_regions(s).margins, numpy_margins(model, s, 4), rtol=0, atol=_tol(model))
+
+
+def test_lean_path_respects_the_forced_numpy_path(monkeypatch: pytest.MonkeyPatch) -> None:
+    s = cap.State(com=(0.0, 0.0), com_velocity=(0.9, -0.4), time_since_step=0.1)
+    assert ANTHRO.capture_regions(s)._data_ is None  # compiled (the lean path's constants now cached)
+    monkeypatch.setattr(rg, "_FAST", False)
+    assert ANTHRO.capture_regions(s)._data_ is not None  # numpy reference
+    monkeypatch.setattr(rg, "_FAST", None)
+    monkeypatch.setenv("CAPTURABILITY_NO_NUMBA", "1")
+    assert ANTHRO.capture_regions(s)._data_ is not None
+
+
+def test_lean_path_validates_like_the_general_path() -> None:
+    with pytest.raises(cap.CapturabilityError, match="state"):
+        ANTHRO.capture_regions("not a state")  # type: ignore[arg-type]
+    with pytest.raises(cap.CapturabilityError, match="lunge"):  # a lunge in progress on a model without reaction mass
+        ANTHRO.without_reaction_mass().capture_regions(
+            cap.State(com=(0.0, 0.0), com_velocity=(0.9, -0.4), lunge=cap.Lunge.in_progress(0.0, 0.4), time=0.1))
+
+
+@pytest.mark.parametrize("lo,hi,r,tol", [(0.0, 2 * math.pi, 1.0, 1e-4), (0.3, 1.9, 0.37, 1e-6), (-2.0, -1.999, 2.0, 1e-4),
+                                         (1.0, 4.0, 1e-3, 1e-9)])
+def test_arc_samples_by_rotation_equal_direct_evaluation(lo: float, hi: float, r: float, tol: float) -> None:
+    """The display arcs (samples by rotating the radius vector) against cos/sin of each sample angle
+    (the reference's arc_samples), to round-off, with the same count."""
+    from capturability import _arcgeom as ag
+    from capturability import _fast
+
+    pts = np.zeros((200_000, 2))
+    c = _fast._put_arc(pts, 0, 0.3, -0.2, r, lo, hi, tol)
+    th = ag.arc_samples(lo, hi, r, tol)
+    assert c == len(th)
+    want = np.stack([0.3 + r * np.cos(th), -0.2 + r * np.sin(th)], -1)
+    assert np.max(np.abs(pts[:c] - want)) <= 1e-12 * max(r, 1.0)
+    np.testing.assert_array_equal(pts[c - 1], [0.3 + r * math.cos(hi), -0.2 + r * math.sin(hi)])  # the end exactly

@@ -561,7 +561,9 @@ def _prepare(xi: np.ndarray, radius: float, ankle: np.ndarray, foot: np.ndarray,
                 inside = False
             ee = ex * ex + ey * ey
             t = min(max((rx * ex + ry * ey) / ee, 0.0), 1.0) if ee > 0 else 0.0
-            dj = math.hypot(rx - t * ex, ry - t * ey)
+            dx = rx - t * ex
+            dy = ry - t * ey
+            dj = dx * dx + dy * dy  # squared: one square root after the loop
             if dj < d:
                 d = dj
                 jb = j
@@ -569,6 +571,7 @@ def _prepare(xi: np.ndarray, radius: float, ankle: np.ndarray, foot: np.ndarray,
                 sb = t * lb
                 qx = foot[j, 0] + t * ex
                 qy = foot[j, 1] + t * ey
+        d = math.sqrt(d)
         depth = d
         if inside:
             d = 0.0
