@@ -256,9 +256,21 @@ def _sum(a: np.ndarray, fan: np.ndarray) -> np.ndarray:
 
 @njit(cache=True)
 def _inside_rounded(x: float, y: float, p: np.ndarray, valid: np.ndarray, any_valid: bool, area2: float, rho: float) -> bool:
+    """Whether (x, y) lies in P ⊕ disk(rho): inside the polygon P (a proper one: some valid edge and a
+    positive area), or within rho (to a relative 1e-12) of its boundary. The inside test first (cross
+    products only); the distances only when it fails, stopping at the first edge close enough."""
     m = p.shape[0]
-    inside = any_valid and area2 > 0
-    d2 = 1e300
+    if any_valid and area2 > 0:
+        inside = True
+        for j in range(m):
+            if valid[j]:
+                jn = (j + 1) % m
+                if (p[jn, 0] - p[j, 0]) * (y - p[j, 1]) - (p[jn, 1] - p[j, 1]) * (x - p[j, 0]) < 0:
+                    inside = False
+                    break
+        if inside:
+            return True
+    lim = (rho * (1 + 1e-12)) ** 2 + 1e-30
     for j in range(m):
         jn = (j + 1) % m
         ex = p[jn, 0] - p[j, 0]
@@ -270,10 +282,9 @@ def _inside_rounded(x: float, y: float, p: np.ndarray, valid: np.ndarray, any_va
         t = min(max(t, 0.0), 1.0)
         dx = rx - t * ex
         dy = ry - t * ey
-        d2 = min(d2, dx * dx + dy * dy)
-        if valid[j] and ex * ry - ey * rx < 0:
-            inside = False
-    return inside or d2 <= (rho * (1 + 1e-12)) ** 2 + 1e-30
+        if dx * dx + dy * dy <= lim:
+            return True
+    return False
 
 
 @njit(cache=True)
