@@ -133,6 +133,9 @@ def issue9_targets(base: cap.GaitModel, fig_state: cap.State, fig_label: str, n_
     (``regions._FAST = False``; the batch reference on 1/20 of the states).
     """
     print(f"\nissue 9 targets ({fig_label}; load average {' '.join(f'{x:.2f}' for x in os.getloadavg())})")
+    a = np.random.default_rng(0).normal(size=(2, 10**6))
+    cal = _median_calls(lambda: np.hypot(a[0], a[1]), 20)[0]
+    print(f"  calibration: np.hypot over 10^6 floats {cal * 1e3:.2f} ms in this process (compare runs by it)")
     for name in ("reaction_mass", "finite_foot", "point_foot", "reaction_mass_point_foot"):
         model = _variant(base, name)
         model.capture_regions(fig_state)
@@ -145,6 +148,7 @@ def issue9_targets(base: cap.GaitModel, fig_state: cap.State, fig_label: str, n_
             for n in r.n_values:
                 _ = r[n]
 
+        with_polygons()  # loads the display-polygon kernel (numba cache) outside the timing
         t1 = _median_calls(regions_only, 400)
         t2 = _median_calls(with_polygons, 60)
         rg._FAST = False  # the numpy reference path, in the same process: the baseline of the ratios
@@ -171,9 +175,15 @@ def issue9_targets(base: cap.GaitModel, fig_state: cap.State, fig_label: str, n_
         finally:
             rg._FAST = None
         rate = n_batch / min(cpu)
+        hyp = []  # memory-bound baseline in the same process: np.hypot over the same (B, 2) position array
+        for _ in range(5):
+            t = time.process_time()
+            _ = np.hypot(big.com[:, 0], big.com[:, 1])
+            hyp.append(time.process_time() - t)
+        hyp_rate = n_batch / max(min(hyp), 1e-9)
         print(f"  {name:26s} single state: margins {t1[0] * 1e6:7.1f} us (cpu {t1[1] * 1e6:6.1f}; x{r1[0] / t1[0]:5.1f} numpy; target <= 30), "
               f"+ five polygons {t2[0] * 1e6:8.1f} us (cpu {t2[1] * 1e6:8.1f}; x{r2[0] / t2[0]:5.1f} numpy; target <= 300); "
-              f"batch margins {rate / 1e3:7.1f} k states/s (x{rate / ref_rate:5.0f} numpy; target >= 500)")
+              f"batch margins {rate / 1e3:7.1f} k states/s (x{rate / ref_rate:5.0f} numpy; 1/{hyp_rate / rate:5.0f} of np.hypot; target >= 500)")
 
 
 def _median_calls(fn, n: int) -> tuple[float, float]:

@@ -278,6 +278,9 @@ def _inside_rounded(x: float, y: float, p: np.ndarray, valid: np.ndarray, any_va
         rx = x - p[j, 0]
         ry = y - p[j, 1]
         ee = ex * ex + ey * ey
+        cr = ex * ry - ey * rx
+        if cr * cr > lim * ee * (1.0 + 1e-9):  # the edge's line (so the edge too) is farther than rho: no division
+            continue
         t = (rx * ex + ry * ey) / ee if ee > 0 else 0.0
         t = min(max(t, 0.0), 1.0)
         dx = rx - t * ex
