@@ -60,6 +60,20 @@ def _wedge(cx: float, cy: float, radius: float, foot: np.ndarray, k: float, leng
 
 
 @njit(cache=True)
+def _sight(x: float, y: float, fx: float, fy: float, rx: float, ry: float, radius: float, lo: float,
+           hi: float) -> tuple[float, float]:
+    """The range [lo, hi] of angles (relative to the unit direction (rx, ry)) widened by the lines of sight
+    from the foot point (fx, fy) to the disk of ``radius`` about (x, y)."""
+    wx = x - fx
+    wy = y - fy
+    rel = math.atan2(rx * wy - ry * wx, rx * wx + ry * wy)
+    wn = math.sqrt(wx * wx + wy * wy)
+    q = radius / wn if wn > 0 else 1.0
+    half = math.asin(min(max(q, 0.0), 1.0))
+    return min(lo, rel - half), max(hi, rel + half)
+
+
+@njit(cache=True)
 def _fan_generic(x: float, y: float, radius: float, foot: np.ndarray, length: float) -> np.ndarray:
     """Fan of the cone of lines of sight (same layout as _geometry.cone_fan)."""
     n = foot.shape[0]
@@ -102,24 +116,10 @@ def _fan_generic(x: float, y: float, radius: float, foot: np.ndarray, length: fl
                 thx = ux
                 thy = uy
         for i in (ilo, ihi):
-            wx = x - foot[i, 0]
-            wy = y - foot[i, 1]
-            rel = math.atan2(rx * wy - ry * wx, rx * wx + ry * wy)
-            wn = math.sqrt(wx * wx + wy * wy)
-            q = radius / wn if wn > 0 else 1.0
-            half = math.asin(min(max(q, 0.0), 1.0))
-            lo = min(lo, rel - half)
-            hi = max(hi, rel + half)
+            lo, hi = _sight(x, y, foot[i, 0], foot[i, 1], rx, ry, radius, lo, hi)
     elif radius > 0 or n == 1:
         for i in range(n):
-            wx = x - foot[i, 0]
-            wy = y - foot[i, 1]
-            rel = math.atan2(rx * wy - ry * wx, rx * wx + ry * wy)
-            wn = math.sqrt(wx * wx + wy * wy)
-            q = radius / wn if wn > 0 else 1.0
-            half = math.asin(min(max(q, 0.0), 1.0))
-            lo = min(lo, rel - half)
-            hi = max(hi, rel + half)
+            lo, hi = _sight(x, y, foot[i, 0], foot[i, 1], rx, ry, radius, lo, hi)
     else:
         # no lunge disk: the extreme lines of sight by cross products (xi is outside the foot, so all
         # directions xi - f lie in a cone narrower than pi), then the angles of those two only
@@ -331,6 +331,33 @@ def _edge_frame(p: np.ndarray, R: float, elen: np.ndarray, nx: np.ndarray, ny: n
 
 
 @njit(cache=True)
+def _kappa(dj: float, rho: float, R: float) -> float:
+    """Cosine of the half-angle (seen from the vertex) of the part of the circle of radius rho about a
+    vertex at distance dj from the centre that lies inside disk(0, R): < -1 none, >= 1 all of it."""
+    if dj <= 0:
+        return math.inf if rho <= R else -math.inf
+    return (R * R - dj * dj - rho * rho) / (2.0 * rho * dj)
+
+
+@njit(cache=True)
+def _window(kappa: float, psi: float, phi0: float) -> tuple[float, float]:
+    """Start (from the angle phi0) and length of the angular window of the vertex circle inside the step
+    disk: centred on the direction psi of the vertex, the half-width acos(kappa) short of a full turn."""
+    if kappa >= 1.0:
+        return 0.0, TWO_PI
+    gam = math.acos(min(max(kappa, -1.0), 1.0))
+    return (psi + gam - phi0) % TWO_PI, TWO_PI - 2.0 * gam
+
+
+@njit(cache=True)
+def _piece(s: float, ln: float, sp: float, piece: int) -> tuple[float, float]:
+    """The two parts (piece 0, 1) of the window [s, s + ln) (mod 2 pi) within the arc [0, sp]: lo, hi (empty if lo > hi)."""
+    if piece == 0:
+        return max(s, 0.0), min(sp, s + ln)
+    return max(s - TWO_PI, 0.0), min(sp, s + ln - TWO_PI)
+
+
+@njit(cache=True)
 def _clip_edge(p: np.ndarray, j: int, jn: int, rho: float, nx: float, ny: float, elen: float,
                R: float) -> tuple[bool, float, float, float, float]:
     """The edge p_j p_jn offset by rho along its outer normal (nx, ny), clipped to the disk(0, R):
@@ -466,26 +493,15 @@ def _areas(p: np.ndarray, rhos: np.ndarray, R: float) -> np.ndarray:
                     if inner:  # the whole arc: its closed form
                         total += 0.5 * rr * sp + 0.5 * rho * (ox * (ny[j] - ny[pj]) - oy * (nx[j] - nx[pj]))
                         continue
-                if dj <= 0:
-                    kappa = math.inf if rho <= R else -math.inf
-                else:
-                    kappa = (R * R - dj * dj - rr) / (2.0 * rho * dj)
+                kappa = _kappa(dj, rho, R)
                 if kappa < -1.0:
                     continue
-                whole = kappa >= 1.0
-                gam = math.acos(min(max(kappa, -1.0), 1.0))
                 if psi[j] == 1e300:
                     psi[j] = math.atan2(oy, ox)
                     phi0[j] = 0.0 if point_only else math.atan2(ny[pj], nx[pj])
-                s = 0.0 if whole else (psi[j] + gam - phi0[j]) % TWO_PI
-                ln = TWO_PI if whole else TWO_PI - 2.0 * gam
+                s, ln = _window(kappa, psi[j], phi0[j])
                 for piece in range(2):
-                    if piece == 0:
-                        lo = max(s, 0.0)
-                        hi = min(sp, s + ln)
-                    else:
-                        lo = max(s - TWO_PI, 0.0)
-                        hi = min(sp, s + ln - TWO_PI)
+                    lo, hi = _piece(s, ln, sp, piece)
                     if lo > hi:
                         continue
                     al = phi0[j] + lo
@@ -847,25 +863,14 @@ def _points(p: np.ndarray, rhos: np.ndarray, R: float, chord_tol: float) -> tupl
                 ox = p[j, 0]
                 oy = p[j, 1]
                 dj = math.hypot(ox, oy)
-                if dj <= 0:
-                    kappa = math.inf if rho <= R else -math.inf
-                else:
-                    kappa = (R * R - dj * dj - rho * rho) / (2.0 * rho * dj)
+                kappa = _kappa(dj, rho, R)
                 if kappa < -1.0:
                     continue
-                whole = kappa >= 1.0
-                gam = math.acos(min(max(kappa, -1.0), 1.0))
                 phi0 = start[j]
                 sp = span[j]
-                s = 0.0 if whole else (math.atan2(oy, ox) + gam - phi0) % TWO_PI
-                ln = TWO_PI if whole else TWO_PI - 2.0 * gam
+                s, ln = _window(kappa, math.atan2(oy, ox), phi0)
                 for piece in range(2):
-                    if piece == 0:
-                        lo = max(s, 0.0)
-                        hi = min(sp, s + ln)
-                    else:
-                        lo = max(s - TWO_PI, 0.0)
-                        hi = min(sp, s + ln - TWO_PI)
+                    lo, hi = _piece(s, ln, sp, piece)
                     if lo > hi:
                         continue
                     al = phi0 + lo

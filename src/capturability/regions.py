@@ -113,29 +113,12 @@ class CaptureRegions:
         self.n_values = n_values
         self._data_ = data
         self._pieces_ = pieces
-        self.margins = margins.reshape(state.shape + (len(n_values),))
-        self.margins.setflags(write=False)
+        shape = state.shape + (len(n_values),)
+        self.margins = margins if margins.shape == shape else margins.reshape(shape)
+        self.margins.flags.writeable = False
         self.chord_tol = chord_tol
         self.footholds = footholds
         self._cache: dict[tuple[int, int], BaseGeometry] = {}
-
-    @classmethod
-    def _single(cls, model: GaitModel, state: State, n_values: tuple[float, ...], margins: np.ndarray,
-                chord_tol: float) -> CaptureRegions:
-        """The regions of one state from its margins (L,) alone (the lean single-state path)."""
-        self = cls.__new__(cls)
-        self.model = model
-        self.state = state
-        self._calc_state_ = None
-        self.n_values = n_values
-        self._data_ = None
-        self._pieces_ = None
-        margins.flags.writeable = False
-        self.margins = margins
-        self.chord_tol = chord_tol
-        self.footholds = None
-        self._cache = {}
-        return self
 
     @property
     def _calc_state(self) -> State:
@@ -527,7 +510,7 @@ def capture_regions(model: GaitModel, state: State, n_max: int = 4, *, footholds
         if type(state) is _State and state._shape == ():  # type: ignore[attr-defined]
             area = _single_margins(model, state, n_values)
             if area is not None:
-                return CaptureRegions._single(model, state, n_values, area, float(chord_tol))
+                return CaptureRegions(model, state, n_values, None, None, area, float(chord_tol), None)
         fast = _fast_kernel(math.prod(getattr(state, "shape", ())))
         if fast is not None:  # compiled: validation, far screen and margins in one pass (regions built on first use)
             from ._fast_capture import region_margins
