@@ -48,6 +48,7 @@ from shapely.geometry.base import BaseGeometry
 from . import _arcgeom as ag
 from . import _compiled, _footholds
 from .errors import InvalidParameterError, InvalidTypeError
+from .state import State as _State
 
 if TYPE_CHECKING:  # pragma: no cover
     from .models import GaitModel
@@ -112,8 +113,9 @@ class CaptureRegions:
         self.n_values = n_values
         self._data_ = data
         self._pieces_ = pieces
-        self.margins = margins.reshape(state.shape + (len(n_values),))
-        self.margins.setflags(write=False)
+        shape = state.shape + (len(n_values),)
+        self.margins = margins if margins.shape == shape else margins.reshape(shape)
+        self.margins.flags.writeable = False
         self.chord_tol = chord_tol
         self.footholds = footholds
         self._cache: dict[tuple[int, int], BaseGeometry] = {}
@@ -232,25 +234,35 @@ class CaptureRegions:
                 self._cache[(0, lev)] = Polygon()
             return
         counts = np.asarray(counts)
-        levels = np.nonzero(counts >= 3)[0]  # shapely wants the ring indices 0, 1, ... without gaps
+        polys = counts >= 4  # closed rings (the first point repeated at the end) of at least three points
+        levels = np.nonzero(polys)[0]
         hull_of = {}
         if len(levels):
-            starts = np.concatenate([[0], np.cumsum(counts)])
-            sel = np.concatenate([np.arange(starts[lev], starts[lev + 1]) for lev in levels])
-            idx = np.repeat(np.arange(len(levels)), counts[levels])
-            rings = shapely.linearrings(pts[sel] + self.state.ankle, indices=idx)
-            hull_of = dict(zip(levels.tolist(), shapely.polygons(rings).tolist(), strict=True))
+            starts = np.zeros(len(counts) + 1, dtype=np.int64)
+            np.cumsum(counts, out=starts[1:])
+            first, last = int(levels[0]), int(levels[-1])
+            if last - first + 1 == len(levels):  # one run of rings (the usual case): a slice, no copy
+                coords, offsets = pts[starts[first]:starts[last + 1]], starts[first:last + 2] - starts[first]
+            else:  # the rings only (shapely wants them contiguous)
+                coords = np.concatenate([pts[starts[lev]:starts[lev + 1]] for lev in levels])
+                offsets = np.zeros(len(levels) + 1, dtype=np.int64)
+                np.cumsum(counts[levels], out=offsets[1:])
+            # one vectorised call, the rings known to be valid (convex, counter-clockwise, closed): no hull, no make_valid
+            geoms = shapely.from_ragged_array(shapely.GeometryType.POLYGON, coords + self.state.ankle,
+                                              (offsets, np.arange(len(levels) + 1, dtype=np.int64)))
+            hull_of = dict(zip(levels.tolist(), geoms.tolist(), strict=True))
         point_foot = self.model.foot_or_none is None
         for lev in range(len(self.n_values)):
             if point_foot and rhos[lev] <= 0.0:  # no offset: a segment on the ICP ray (as _region_geometry)
                 s0 = int(np.sum(counts[:lev]))
                 if counts[lev] == 2:  # from region A outwards to the step circle, as the reference's segment
                     ends = pts[s0:s0 + 2]
-                    if np.hypot(*ends[0]) > np.hypot(*ends[1]):
+                    x0, y0, x1, y1 = ends.ravel().tolist()
+                    if math.hypot(x0, y0) > math.hypot(x1, y1):
                         ends = ends[::-1]
                     self._cache[(0, lev)] = LineString(ends + self.state.ankle)
                 continue  # else a point or nothing: _region_geometry
-            h = hull_of.get(lev) if counts[lev] >= 3 else None
+            h = hull_of.get(lev)
             self._cache[(0, lev)] = h if isinstance(h, Polygon) else Polygon()
 
     def __getitem__(self, n: Any) -> Any:
@@ -495,6 +507,10 @@ def capture_regions(model: GaitModel, state: State, n_max: int = 4, *, footholds
                              f"(got {chord_tol:.6g} m): finer display polygons would need too many vertices")
     holds = None if footholds is None else _footholds.as_geometry(footholds)
     if holds is None:
+        if type(state) is _State and state._shape == ():  # type: ignore[attr-defined]
+            area = _single_margins(model, state, n_values)
+            if area is not None:
+                return CaptureRegions(model, state, n_values, None, None, area, float(chord_tol), None)
         fast = _fast_kernel(math.prod(getattr(state, "shape", ())))
         if fast is not None:  # compiled: validation, far screen and margins in one pass (regions built on first use)
             from ._fast_capture import region_margins
@@ -563,6 +579,44 @@ def _construction(model: GaitModel, state: State, n_values: tuple[float, ...]) -
 
 
 _FAST: Any = None
+
+
+def _single_margins(model: GaitModel, state: State, n_values: tuple[float, ...]) -> np.ndarray | None:
+    """Margins (L,) of one state by :func:`capturability._fast.single`, the lean path of a single call.
+
+    What depends only on the model and the levels (the foot's vertices, the kernel's parameter
+    vector, the offsets :math:`d_{N-1}`, the lunge radius) is looked up in one dictionary; the state
+    was validated when it was made, and with no CoP and no lunge in progress
+    :meth:`GaitModel.check_state` has nothing left to check. ``None`` (the general path answers) for
+    such states, without numba, or while the kernel compiles.
+    """
+    if state.cop is not None:
+        return None
+    status = state.lunge.status
+    if status == "in_progress":
+        return None
+    args = model.__dict__.get("_fast_region_single")
+    if args is None:
+        args = {}
+        object.__setattr__(model, "_fast_region_single", args)
+    got = args.get(n_values)
+    if got is None:
+        fast = _fast_kernel(1)
+        if fast is None:
+            return None
+        from ._fast_capture import region_params
+
+        data, offsets, q = region_params(model, n_values)
+        got = args[n_values] = (fast, data.foot_local, float(data.radius_available), q, offsets)
+    elif _FAST is not None or _compiled.no_numba():  # forced numpy path (tests, benchmarks), checked per call
+        return None
+    fast, foot_local, radius_available, q, offsets = got
+    cx, cy = state.com.tolist()
+    vx, vy = state.com_velocity.tolist()
+    ax, ay = state.ankle.tolist()
+    out, _ = fast.single(cx, cy, vx, vy, ax, ay, float(state.foot_yaw), float(state.time_since_step), foot_local,
+                         radius_available if status == "available" else 0.0, 0.0, 0.0, q, offsets)
+    return out  # type: ignore[no-any-return]
 
 
 def _fast_kernel(size: int = 1) -> Any:
