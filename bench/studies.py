@@ -160,7 +160,10 @@ def scalar_baseline(mc: dict, pushes: int) -> None:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--basin-states", type=float, default=1e7, help="cells of the basin grid (default 1e7)")
-    ap.add_argument("--basin-chunk", type=int, default=250_000, help="cells per chunk")
+    ap.add_argument("--basin-chunk", type=int, default=1_000_000,
+                    help="cells per chunk (default 1e6: about 100 ms of work per task, Dask's advice for its "
+                         "per-task overhead; 250,000-cell chunks of ~30 ms cost the client process"
+                         " 12 ms of CPU per task, py-spy: Dask's messaging, on the same 2 cores)")
     ap.add_argument("--model", default="point_foot", help="model variant of the basin (default point_foot)")
     ap.add_argument("--pushes", type=float, default=1e5, help="pushes of the Monte Carlo study (default 1e5)")
     ap.add_argument("--mc-chunk", type=int, default=5000, help="pushes per chunk")

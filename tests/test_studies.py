@@ -418,10 +418,14 @@ def test_chunk_task_writes_only_where_it_reads_the_token(tmp_path: Path, monkeyp
     assert isinstance(res["data"], bytes) and "PermissionError" in res["write_error"] and not store.chunk_path(4).exists()
 
 
+@pytest.mark.parametrize("block", [kinds.BASIN_BLOCK, 3])
 @pytest.mark.parametrize("foot_yaw", ["toward_icp", 0.4])
-def test_basin_cells_with_velocity_axes_are_the_states_of_the_spec(foot_yaw: Any) -> None:
+def test_basin_cells_with_velocity_axes_are_the_states_of_the_spec(foot_yaw: Any, block: int,
+                                                                   monkeypatch: pytest.MonkeyPatch) -> None:
     """Every cell of a basin over ICP x, CoM velocity, CoM y and time since the step, built one by one from the
-    spec's definition (CoM = ICP - v / omega0, yaw toward the ICP by the foot's optimal_yaw), has the chunk's steps."""
+    spec's definition (CoM = ICP - v / omega0, yaw toward the ICP by the foot's optimal_yaw), has the chunk's steps;
+    also with chunks split into blocks of 3 cells (``kinds.BASIN_BLOCK``: 7 = 3 + 3 + 1, grid rows cut mid-way)."""
+    monkeypatch.setattr(kinds, "BASIN_BLOCK", block)
     from capturability import State
 
     d = {"kind": "basin", "name": "v", "chunk_size": 7, "model": {"variants": ["point_foot", "finite_foot"]},

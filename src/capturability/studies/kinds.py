@@ -250,13 +250,23 @@ def basin_states(spec: BasinSpec, model: Any, cells: np.ndarray | range) -> Stat
                  lunge=Lunge(spec.lunge))  # type: ignore[arg-type]
 
 
+#: Cells per block inside a basin chunk: the block's state arrays (about ten of 8 bytes per cell)
+#: stay in a core's cache instead of streaming through main memory. With whole 250,000-cell
+#: chunks two workers on two cores spent 1.24-1.37x the CPU per cell of one (memory
+#: contention, ``bench/studies.py``); the results are the same (each cell is computed alone).
+BASIN_BLOCK = 65_536
+
+
 def run_basin_chunk(spec: BasinSpec, index: int) -> pd.DataFrame:
     """Rows ``model`` (categorical: one name per chunk), ``cell`` (flat cell number, int64) and ``steps``
     (int64, :meth:`~capturability.GaitModel.steps_to_capture`'s codes) of basin chunk ``index``."""
     mi, cells = basin_cells(spec, index)
     model = spec.model.models()[mi]
-    run = range(int(cells[0]), int(cells[-1]) + 1) if len(cells) else range(0)  # basin_cells: consecutive numbers
-    steps = np.asarray(model.steps_to_capture(basin_states(spec, model, run)), dtype=np.int64).reshape(-1)
+    start = int(cells[0]) if len(cells) else 0  # basin_cells: consecutive numbers
+    steps = np.empty(len(cells), dtype=np.int64)
+    for b in range(0, len(cells), BASIN_BLOCK):  # cache-sized blocks: the states never reach main memory
+        run = range(start + b, start + min(b + BASIN_BLOCK, len(cells)))
+        steps[b:b + len(run)] = np.asarray(model.steps_to_capture(basin_states(spec, model, run))).reshape(-1)
     name = pd.Categorical.from_codes(np.zeros(len(cells), dtype=np.int8), categories=[model.name])
     return pd.DataFrame({"model": name, "cell": cells, "steps": steps}, copy=False)
 
