@@ -602,7 +602,7 @@ def warm() -> None:
 
 def warm_margins() -> None:
     """Compile (or load from numba's cache) the region-margin kernels, called as ``capture_regions`` calls them
-    (a single state and a batch)."""
+    (a single state and a batch), and the kernel of the regions' display polygons."""
     from . import regions
     from .foot import Foot
     from .models import LIPMFiniteFoot
@@ -610,8 +610,10 @@ def warm_margins() -> None:
 
     model = LIPMFiniteFoot(1.0, 1.0, 1.0, foot=Foot.rectangle(0.2, 0.05, 0.1))
     nv = regions._n_values(1)
-    region_margins(model, State(com=(0.0, 0.0), com_velocity=(1.0, 0.0)), nv)
+    one = State(com=(0.0, 0.0), com_velocity=(1.0, 0.0))
+    region_margins(model, one, nv)
     region_margins(model, State(com=[(0.0, 0.0)], com_velocity=(1.0, 0.0)), nv)
+    region_points(model, one, nv, 1e-3)  # the display polygons' kernel (_fast.single_points)
 
 
 def margin_kernels() -> tuple[Any, ...]:

@@ -58,6 +58,7 @@ regions, which use the whole wedge.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any
@@ -612,9 +613,8 @@ class GaitModel:
     def capture_regions(self, state: State, n_max: int = 4, *, footholds: Any = None,
                         chord_tol: float | None = None, constrain: str = "next") -> CaptureRegions:
         """N-step capture regions of ``state``, see :func:`capturability.regions.capture_regions`."""
-        from .regions import capture_regions
-
-        return capture_regions(self, state, n_max=n_max, footholds=footholds, chord_tol=chord_tol, constrain=constrain)
+        return _capture_regions()(self, state, n_max=n_max, footholds=footholds, chord_tol=chord_tol,
+                                  constrain=constrain)
 
     # -- conversions -----------------------------------------------------------------------
     def dimensionless(self) -> GaitModel:
@@ -625,6 +625,15 @@ class GaitModel:
         """JSON-ready parameters: the model name and every parameter in SI units (m, s, m/s², kg, kg m², rad, N m)."""
         d: dict[str, Any] = {"model": self.name, "z0": self.z0, "l_max": self.l_max, "dt_step": self.dt_step, "g": self.g}
         return d
+
+
+@functools.cache
+def _capture_regions() -> Any:
+    """:func:`capturability.regions.capture_regions`, imported on first use (the region layer sits above the
+    models) and kept: an import statement in the method cost ~2 us of a ~20 us single-state call."""
+    from .regions import capture_regions
+
+    return capture_regions
 
 
 def _foot_param(foot: Any) -> Foot:
