@@ -1,15 +1,33 @@
-"""Helpers shared by the tests of the compiled region kernels (tests/test_fast.py, tests/test_fast_regions.py):
-the numpy reference margins and the random and 0-step capturable state batches they are compared on."""
+"""Helpers shared by the tests of the compiled kernels (tests/test_fast.py, tests/test_fast_regions.py,
+tests/test_fast_capture.py, tests/test_batch_kernels.py): the numpy reference path, the numpy reference margins and
+the random and 0-step capturable state batches they are compared on."""
 
 from __future__ import annotations
 
+import contextlib
 import math
+import os
+from collections.abc import Iterator
 
 import numpy as np
 
 import capturability as cap
 from capturability import _arcgeom as ag
 from capturability import regions as rg
+
+
+@contextlib.contextmanager
+def numpy_path() -> Iterator[None]:
+    """Run the block on the numpy reference path (``CAPTURABILITY_NO_NUMBA=1``), then restore the variable."""
+    old = os.environ.get("CAPTURABILITY_NO_NUMBA")
+    os.environ["CAPTURABILITY_NO_NUMBA"] = "1"
+    try:
+        yield
+    finally:
+        if old is None:
+            del os.environ["CAPTURABILITY_NO_NUMBA"]
+        else:
+            os.environ["CAPTURABILITY_NO_NUMBA"] = old
 
 
 def numpy_margins(model: cap.GaitModel, state: cap.State, n_max: int) -> np.ndarray:

@@ -10,10 +10,10 @@ closed forms (eq. 16, 17, 26a, 45b) and the validation at the API edge.
 
 from __future__ import annotations
 
-import contextlib
 import math
 import os
-from collections.abc import Iterator
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -23,6 +23,9 @@ from hypothesis import strategies as st
 import capturability as cap
 from capturability import _compiled, _fast_capture
 from capturability import _validate as v
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from region_helpers import numpy_path  # noqa: E402
 
 pytest.importorskip("numba", reason="numba not installed: the compiled kernels are optional")
 os.environ.setdefault("CAPTURABILITY_JIT", "sync")  # compiled path from the first call (see test_fast_capture)
@@ -36,19 +39,6 @@ CHUNK = _fast_capture.CHUNK
 @pytest.fixture(scope="module", autouse=True)
 def compiled() -> None:
     assert _compiled.wait("_fast_capture") is not None, "the compiled kernels did not load"
-
-
-@contextlib.contextmanager
-def numpy_path() -> Iterator[None]:
-    old = os.environ.get("CAPTURABILITY_NO_NUMBA")
-    os.environ["CAPTURABILITY_NO_NUMBA"] = "1"
-    try:
-        yield
-    finally:
-        if old is None:
-            del os.environ["CAPTURABILITY_NO_NUMBA"]
-        else:
-            os.environ["CAPTURABILITY_NO_NUMBA"] = old
 
 
 def both(model: cap.GaitModel, state: cap.State, n: float = math.inf) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:

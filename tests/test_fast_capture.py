@@ -7,11 +7,11 @@ direction is N-step capturable and not (N-1)-step capturable; beyond d_inf it is
 
 from __future__ import annotations
 
-import contextlib
 import math
 import os
+import sys
 import zlib
-from collections.abc import Iterator
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -20,6 +20,9 @@ from hypothesis import strategies as st
 
 import capturability as cap
 from capturability import _compiled, _fast_capture
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from region_helpers import numpy_path  # noqa: E402
 
 pytest.importorskip("numba", reason="numba not installed: the compiled kernels are optional")
 
@@ -40,19 +43,6 @@ LUNGES = ["available", "used", "in_progress"]
 @pytest.fixture(scope="module", autouse=True)
 def compiled() -> None:
     assert _compiled.wait("_fast_capture") is not None, "the compiled kernels did not load"
-
-
-@contextlib.contextmanager
-def numpy_path() -> Iterator[None]:
-    old = os.environ.get("CAPTURABILITY_NO_NUMBA")
-    os.environ["CAPTURABILITY_NO_NUMBA"] = "1"
-    try:
-        yield
-    finally:
-        if old is None:
-            del os.environ["CAPTURABILITY_NO_NUMBA"]
-        else:
-            os.environ["CAPTURABILITY_NO_NUMBA"] = old
 
 
 def reference(model: cap.GaitModel, state: cap.State) -> np.ndarray:
