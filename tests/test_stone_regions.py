@@ -48,7 +48,7 @@ def test_row_spacing_below_and_above_l_max_point_foot() -> None:
     # first stone's near edge (0.94 + 0.05) in reach of an ICP at or beyond 1.223... nothing in <= 4.
     st = cap.State(com=(0.0, 0.0), com_velocity=(0.45, 0.0))
     r = POINT.capture_regions(st, n_max=3, footholds=row(0.99), constrain="all")
-    assert isinstance(r, StoneCaptureRegions) and r.n_values == (1.0, 2.0, 3.0)
+    assert isinstance(r, StoneCaptureRegions) and r.n_values == (1.0, 2.0, 3.0, math.inf)
     assert r.margin(1) == 0.0 and r.geometry(2).area > 0 and r.steps_to_capture == 2
     far = POINT.capture_regions(st, n_max=4, footholds=row(1.16), constrain="all")
     assert all(far.outer_geometry(n).is_empty for n in far.n_values) and far.steps_to_capture is None
@@ -159,7 +159,7 @@ def test_one_stone_holding_every_reachable_foothold_is_no_constraint() -> None:
     every = FINITE.capture_regions(st, n_max=3, footholds=big, constrain="all")
     free = FINITE.capture_regions(st, n_max=3)
     assert every.void
-    np.testing.assert_allclose(every.margins, free.margins[:-1], rtol=1e-12)
+    np.testing.assert_allclose(every.margins[:-1], free.margins[:-1], rtol=1e-12)
 
 
 def test_result_object_plots_and_exports(tmp_path) -> None:  # type: ignore[no-untyped-def]
@@ -167,12 +167,16 @@ def test_result_object_plots_and_exports(tmp_path) -> None:  # type: ignore[no-u
     st = cap.State(com=(0.0, 0.0), com_velocity=(0.45, 0.0), foot_yaw=YAW)
     r = FINITE.capture_regions(st, n_max=2, footholds=row(0.5, half=0.1), constrain="all")
     gj = r.to_geojson()
-    assert [f["properties"]["n"] for f in gj["features"]] == [1, 2]
+    assert [f["properties"]["n"] for f in gj["features"]] == [1, 2, None]
+    assert [f["properties"]["n_label"] for f in gj["features"]] == ["1", "2", "inf"]
     assert gj["features"][1]["properties"]["margin"] == pytest.approx(r.margin(2))
+    assert gj["features"][2]["properties"]["margin"] == pytest.approx(r.margin(math.inf))
+    assert "inf: " in repr(r)
     ax = r.plot()
+    assert any("∞" in t.get_text() or "inf" in t.get_text() for t in ax.get_legend().get_texts())
     ax.figure.savefig(tmp_path / "stones.png")
     with pytest.raises(InvalidParameterError, match="n must be one of"):
-        r.margin(math.inf)
+        r.margin(5)
 
 
 def test_bad_input() -> None:

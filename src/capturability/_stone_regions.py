@@ -126,7 +126,8 @@ if TYPE_CHECKING:  # pragma: no cover
     from .models import GaitModel
     from .state import State
 
-__all__ = ["N_MAX_STONES", "PIECES_MAX", "SIDES", "StoneCaptureRegions", "stone_capture_regions"]
+__all__ = ["INF_DEPTH_MAX", "INF_TOL", "N_MAX_STONES", "PIECES_MAX", "SIDES", "StoneCaptureRegions",
+           "stone_capture_regions"]
 
 #: Sides of the regular polygons that replace circles.
 SIDES = 32
@@ -142,6 +143,10 @@ CELL_MIN = 1.0 / 50.0
 CELLS_MAX = 24
 #: Uniformly spaced directions of the support functions (plus the edge normals of the stones and region C).
 DIRECTIONS = 128
+#: Tolerance (units of l_max) of the truncation bound of the ∞ level (module docstring).
+INF_TOL = 1e-3
+#: Largest depth N of the ∞ level (the work limit: N - 1 levels of suffix sets over the stones within N l_max).
+INF_DEPTH_MAX = 16
 
 
 def _disk(radius: float, outer: bool, sides: int = SIDES) -> np.ndarray:
@@ -539,12 +544,16 @@ def _prune(h: np.ndarray, own: np.ndarray, groups: int, outer: bool) -> tuple[np
 
 
 def _suffix_sets(cells: _Cells, u: np.ndarray, beta: float, levels: int, outer: bool
-                 ) -> list[tuple[np.ndarray, np.ndarray | None, np.ndarray]]:
+                 ) -> tuple[list[tuple[np.ndarray, np.ndarray | None, np.ndarray]], int | None]:
     r"""Suffix target sets per level m = 0 … levels-1: (h, p, offsets), the sets of cell c in rows
     offsets[c]:offsets[c+1] (cell c followed by at most m more footholds, eq. (22) unrolled):
     level 0 the cells, level m from level m-1 by :math:`\mathrm{conv}(S \cup ((1-\beta)S \oplus \beta X))`
     over the pairs (S, X's cell), all cells at once. The support points p (only the inner
-    approximation draws them; ``None`` for the outer one) are formed for the kept sets only."""
+    approximation draws them; ``None`` for the outer one) are formed for the kept sets only.
+
+    Also returns the level m at which the recursion reached a fixed point (level m equal to level
+    m-1, array for array: then every later level is level m-1 too, the map being deterministic),
+    or ``None``; from there the list holds level m-1 again up to ``levels``."""
     n_cells, n_dir = len(cells.cells), len(u)
     base = _Support.of_padded(_pad(cells.verts)[0], u)
     # the set S of the earlier cell of each pair: the cell itself, or the mixed pair's own polygon
@@ -579,24 +588,66 @@ def _suffix_sets(cells: _Cells, u: np.ndarray, beta: float, levels: int, outer: 
             kp = np.where(is_grown[:, None, None],
                           np.where(first_wins[..., None], sp, (1.0 - beta) * sp + beta * p[r_]),
                           base.p[np.where(is_grown, 0, src)])
+        if np.array_equal(koffs, offs) and np.array_equal(kh, h):  # no new suffix set: a fixed point
+            return out + [out[-1]] * (levels - len(out)), _m
         out.append((kh, kp, koffs))
-    return out
+    return out, None
 
 
-def _levels(model: GaitModel, calc: State, stones: list[np.ndarray], n_max: int, outer: bool, decide: bool = True
-            ) -> tuple[list[BaseGeometry], float, int]:
-    """Region geometries (world frame) for N = 1 … n_max, the mixed size (m) and the number of stones in reach.
+def _tail(cells: _Cells, rel: list[np.ndarray], u: np.ndarray, opp: np.ndarray, scale: float, chain: float) -> np.ndarray:
+    r"""Support function (on the directions u) of a set holding every tail :math:`t(\mathbf x - \mathbf s)`,
+    :math:`t \in [0, \beta^{N-2}]` = ``scale``, :math:`\mathbf s` in a cell, :math:`\mathbf x` a target of a
+    suffix starting at :math:`\mathbf s`: :math:`\mathbf x` is a convex combination of footholds on the stones
+    (in their hull A) within ``chain`` = :math:`l_{max}\beta/(1-\beta)` of :math:`\mathbf s`, so
+    :math:`\mathbf x - \mathbf s \in \bigcup_c (A \cap D(\mathbf c_c, \mathrm{chain} + r_c)) \oplus (-c)`
+    (:math:`\mathbf c_c, r_c`: a centre and circumradius of cell c; circumscribed disk polygons)."""
+    n_cells = len(cells.cells)
+    if n_cells == 0 or not rel:
+        return np.zeros(len(u))
+    hull = shapely.convex_hull(shapely.multipoints(np.concatenate(rel)))
+    centres = np.array([v.mean(axis=0) for v in cells.verts])
+    radii = np.array([np.hypot(*(v - c).T).max() for v, c in zip(cells.verts, centres, strict=True)])
+    disks = shapely.polygons(_disk(1.0, True)[None] * (chain + radii)[:, None, None] + centres[:, None])
+    near = shapely.intersection(hull, disks)
+    ok = ~shapely.is_empty(near)
+    if not ok.any():
+        return np.zeros(len(u))
+    h_near = _Support.of(_verts_all(near[ok]), u).h
+    h_cell = _Support.of_padded(_pad([cells.verts[i] for i in np.nonzero(ok)[0]])[0], u).h[:, opp]
+    return scale * np.maximum((h_near + h_cell).max(axis=0), 0.0)  # type: ignore[no-any-return]
 
-    ``decide=False`` sends every first-step piece to shapely (no certified tests; the tests compare)."""
+
+def _inf_depth(beta: float, n_max: int) -> tuple[int, float]:
+    r"""Depth N of the ∞ level (module docstring) and its truncation bound :math:`\eta_N / l_{max}`.
+
+    The smallest N >= max(n_max, 2) with :math:`\eta_N = l_{max}\beta^N/(1-\beta)^2 \le` INF_TOL
+    :math:`l_{max}`, at most :data:`INF_DEPTH_MAX` (then the bound is larger than the tolerance)."""
+    depth = max(int(n_max), 2)
+    while depth < INF_DEPTH_MAX and beta**depth / (1.0 - beta) ** 2 > INF_TOL:
+        depth += 1
+    return depth, beta**depth / (1.0 - beta) ** 2
+
+
+def _levels(model: GaitModel, calc: State, stones: list[np.ndarray], n_max: int, outer: bool, decide: bool = True,
+            inf: bool = False) -> tuple[list[BaseGeometry], float, int, dict[str, Any]]:
+    r"""Region geometries (world frame) for N = 1 … n_max, the mixed size (m), the number of stones in reach
+    and a dict of the ∞ level (empty without ``inf``).
+
+    ``decide=False`` sends every first-step piece to shapely (no certified tests; the tests compare).
+    ``inf``: one more geometry, the ∞ level (module docstring), and in the dict
+    ``depth`` (N of the ∞ level), ``fixed`` (the suffix recursion reached a fixed point: the ∞
+    level is the depth-N level, no truncation) and ``bound`` (m, the truncation bound
+    :math:`\eta_N` added to the H(X) of the outer approximation; 0 when ``fixed``)."""
     lmax, beta = model.l_max, model.step_ratio
-    window = (n_max + 1) * lmax + 2.0 * model.r_max + model.lunge_offset_max * 3.0
+    depth, eta = _inf_depth(beta, n_max) if inf else (n_max, 0.0)
+    window = (depth + 1) * lmax + 2.0 * model.r_max + model.lunge_offset_max * 3.0
     w = model._wedge(calc, window=window)
     ankle = w["ankle"][0]
     rho = float(w["delta"][0]) + model.r_max
     plane = bool(w["plane"][0])
     wedge = w["wedge"][0] - ankle
     rel = [s - ankle for s in stones]
-    cells = _Cells(rel, lmax, _disk(n_max * lmax, True), _disk(lmax, outer, STEP_SIDES), outer)
+    cells = _Cells(rel, lmax, _disk(depth * lmax, True), _disk(lmax, outer, STEP_SIDES), outer)
     n_cells = len(cells.cells)
     u = _directions(list(cells.verts) + ([] if plane else [wedge]))
     opp = _opposite(u)
@@ -607,7 +658,7 @@ def _levels(model: GaitModel, calc: State, stones: list[np.ndarray], n_max: int,
         c_sup = _Support(c_sup.h + rho, c_sup.p + rho * u[None])
     c_poly = (c_sup.outer(u) if outer else c_sup.inner())[0]
     # suffix sets: target sets X of cell c followed by at most m more footholds
-    suffix = _suffix_sets(cells, u, beta, max(n_max - 1, 1), outer)
+    suffix, fixed_at = _suffix_sets(cells, u, beta, max(depth - 1, 1), outer)
     first = cells.first
     r1_parts = shapely.intersection(first[~shapely.is_empty(first)], c_poly) if n_cells else []
     out = [shapely.union_all(r1_parts) if len(r1_parts) else Polygon()]
@@ -618,14 +669,16 @@ def _levels(model: GaitModel, calc: State, stones: list[np.ndarray], n_max: int,
     f_proj = f_pad @ u.T if len(f_pad) else np.zeros((0, 1, len(u)))
     f_hi, f_lo = f_proj.max(axis=1), f_proj.min(axis=1)  # (F, D)
     tol = 1e-9 * lmax
-    for n in range(2, n_max + 1):
-        h, p, offs = suffix[n - 2]
+
+    def grown(level: int, prev: BaseGeometry, enlarge: np.ndarray | float) -> BaseGeometry:
+        """prev ∪ the first footholds of the suffix sets of ``level``, the support function of each
+        target set X raised by ``enlarge`` (m, per direction; the outer ∞ level)."""
+        h, p, offs = suffix[level]
         if len(need) == 0:
-            out.append(out[-1])
-            continue
+            return prev
         rows, cnt = _ragged(offs, need)
         # H(X) = conv(C ∪ (C ⊕ -βX)/(1-β)): support max(h_C(u), (h_C(u) + β h_X(-u))/(1-β))
-        hg = (c_sup.h + beta * h[rows][:, opp]) / (1.0 - beta)
+        hg = (c_sup.h + beta * (h[rows] + enlarge)[:, opp]) / (1.0 - beta)
         hx = np.maximum(c_sup.h, hg)
         px = None
         if p is not None:
@@ -658,10 +711,24 @@ def _levels(model: GaitModel, calc: State, stones: list[np.ndarray], n_max: int,
             polys = np.empty(len(hx), dtype=object)
             polys[sets] = sup.outer(u) if px is None else sup.inner()
             pieces = shapely.intersection(polys[idx[todo]], cells.first_geom[k_of[todo]])
-        out.append(shapely.union_all(np.concatenate([np.array([out[-1]], dtype=object), first[cell_whole],
-                                                     cells.first_geom[whole], pieces])))
+        return shapely.union_all(np.concatenate([np.array([prev], dtype=object), first[cell_whole],
+                                                 cells.first_geom[whole], pieces]))
+
+    for n in range(2, n_max + 1):
+        out.append(grown(n - 2, out[-1], 0.0))
+    info: dict[str, Any] = {}
+    if inf:
+        # ∞: the suffix sets of depth N (the second foothold followed by at most N - 2 more); the
+        # outer approximation raises them by the tail bound (_tail) unless the recursion reached a fixed point
+        fixed = fixed_at is not None
+        eps: np.ndarray | float = 0.0
+        if outer and not fixed:
+            eps = _tail(cells, rel, u, opp, beta ** (depth - 2), lmax * beta / (1.0 - beta))
+        out.append(grown(depth - 2, out[-1], eps))
+        info = {"depth": depth if fixed_at is None else min(depth, fixed_at + 1), "fixed": fixed,
+                "bound": 0.0 if fixed else eta * lmax}
     world = [shapely.affinity.translate(_polygonal(g), ankle[0], ankle[1]) for g in out]
-    return world, cells.mixed_size, n_cells
+    return world, cells.mixed_size, n_cells, info
 
 
 def _polygonal(g: BaseGeometry) -> BaseGeometry:
@@ -680,7 +747,12 @@ class StoneCaptureRegions(CaptureRegions):
 
     ``geometry(n)`` / ``regions[n]`` and :attr:`margins` are the certified *inner* approximation
     (every foothold in it has a true capture plan on the stones); :meth:`outer_geometry` is the
-    certified outer one. ``n_values`` is 1 … n_max (no ∞ level).
+    certified outer one. ``n_values`` is 1 … n_max and ``math.inf``, as for the unconstrained
+    regions: the ∞ level holds the first footholds from which the state can be captured in some
+    finite number of steps, every one on a stone (module docstring, "The ∞ level"). Its inner
+    region is the inner region of depth :attr:`inf_depth` (a plan with at most that many steps
+    exists); its outer region contains every foothold with a plan of any length, and exceeds the
+    depth-:attr:`inf_depth` outer construction by at most :attr:`inf_bound` (m).
 
     Attributes
     ----------
@@ -689,53 +761,108 @@ class StoneCaptureRegions(CaptureRegions):
     mixed_size : float
         Largest diameter sum (m) of a pair of cells left partly reachable (0: none; module docstring).
     cells : int
-        Number of stones within reach (n_max l_max of the ankle).
+        Number of stones within reach (:attr:`inf_depth` l_max of the ankle).
     void : bool
-        One stone holds every foothold reachable in n_max steps (the regions are the unconstrained ones).
+        One stone holds every foothold reachable in n_max steps (the finite levels are the unconstrained ones).
+    inf_depth : int
+        Number of steps N of the plans behind the inner ∞ region (N >= n_max).
     """
 
     constrain = "all"
 
     def __init__(self, model: GaitModel, state: State, n_values: tuple[float, ...], calc: State, stones: list[np.ndarray],
                  geoms: list[BaseGeometry], mixed_size: float, cells: int, void: bool, chord_tol: float,
-                 margins: np.ndarray | None = None) -> None:
+                 margins: np.ndarray | None = None, inf_depth: int = 0, outer: list[BaseGeometry] | None = None,
+                 inf_info: dict[str, Any] | None = None) -> None:
         if margins is None:
             margins = np.array([g.area for g in geoms])
         holds = shapely.union_all([Polygon(s) for s in stones]) if stones else Polygon()
         super().__init__(model, state, n_values, None, None, margins, chord_tol, holds, calc)
         self.stones = tuple(stones)
         self._geoms = geoms
-        self._outer: list[BaseGeometry] | None = None if not void else geoms
+        self._outer: list[BaseGeometry] | None = outer
+        self._inf_info: dict[str, Any] | None = inf_info
         self.mixed_size = mixed_size
         self.cells = cells
         self.void = void
+        self.inf_depth = inf_depth
 
     def geometry(self, n: Any, index: Any = ()) -> BaseGeometry:
         """Inner approximation of the N-step region (world frame, m): every foothold in it has a plan."""
         self._flat(index)
         return self._geoms[self._level(n)]
 
+    def _outer_levels(self) -> tuple[list[BaseGeometry], dict[str, Any]]:
+        if self._outer is None or self._inf_info is None:
+            n_max = len(self.n_values) - 1
+            geoms, _m, _c, info = _levels(self.model, self._calc_state, list(self.stones), n_max, True, inf=True)
+            if not info["fixed"]:
+                # also inside the unconstrained ∞ region (stones only remove plans), its display polygon
+                # widened by the chord tolerance (within chord_tol of the exact arcs)
+                free = capture_regions(self.model, self.state, n_max=1, chord_tol=self.chord_tol).geometry(math.inf)
+                geoms[-1] = _polygonal(geoms[-1].intersection(free.buffer(2.0 * self.chord_tol, 64)))
+            self._outer, self._inf_info = geoms, info
+        return self._outer, self._inf_info
+
     def outer_geometry(self, n: Any) -> BaseGeometry:
         """Outer approximation of the N-step region (world frame, m): every foothold with a plan is in it."""
-        lev = self._level(n)
-        if self._outer is None:
-            self._outer = _levels(self.model, self._calc_state, list(self.stones), len(self.n_values), True)[0]
-        return self._outer[lev]
+        return self._outer_levels()[0][self._level(n)]
 
     def outer_margin(self, n: Any) -> float:
         """Area (m²) of :meth:`outer_geometry`."""
         return float(self.outer_geometry(n).area)
 
     @property
+    def inf_exact(self) -> bool:
+        """The ∞ level has no truncation error: the outer suffix recursion reached a fixed point (no new
+        suffix set one step deeper), so the ∞ level is the depth-:attr:`inf_depth` level, with the same
+        inner/outer approximation as the finite levels (void: the unconstrained regions of depth and ∞ coincide)."""
+        return bool(self._outer_levels()[1]["fixed"])
+
+    @property
+    def inf_bound(self) -> float:
+        r"""Truncation bound (m) of the outer ∞ region: every H(X) of the depth-N outer construction
+        enlarged by :math:`\eta_N = l_{max}\beta^N/(1-\beta)^2` (void: :math:`d_\infty - d_{N-1}`); 0 when exact."""
+        return float(self._outer_levels()[1]["bound"])
+
+    @property
+    def inf_converged(self) -> bool:
+        """The truncation bound is within INF_TOL l_max (else the work limit INF_DEPTH_MAX stopped the depth)."""
+        return self.inf_bound <= INF_TOL * self.model.l_max * (1.0 + 1e-9)
+
+    @property
     def steps_to_capture(self) -> Any:
-        """0 if 0-step capturable, else the smallest N <= n_max whose (inner) region is not empty, else ``None``."""
+        """0 if 0-step capturable, else the smallest N <= n_max whose (inner) region is not empty, else ``None``
+        (the ∞ level may still hold footholds: a plan with more than n_max steps, at most :attr:`inf_depth`)."""
         if self.captured:
             return 0
-        return next((int(n) for n, g in zip(self.n_values, self._geoms, strict=True) if not g.is_empty), None)
+        return next((int(n) for n, g in zip(self.n_values, self._geoms, strict=True)
+                     if not math.isinf(n) and not g.is_empty), None)
 
     def __repr__(self) -> str:
-        ms = ", ".join(f"{int(n)}: {m:.4g}" for n, m in zip(self.n_values, self.margins, strict=False))
+        ms = ", ".join(f"{'inf' if math.isinf(n) else int(n)}: {m:.4g}" for n, m in zip(self.n_values, self.margins, strict=False))
         return f"StoneCaptureRegions({self.model.name}, every step on {len(self.stones)} stones, margins m^2 {{{ms}}})"
+
+
+def _void_inf(model: GaitModel, state: State, holder: np.ndarray, n_max: int, chord_tol: float | None
+              ) -> tuple[CaptureRegions, int, dict[str, Any]]:
+    r"""The unconstrained regions when one stone holds the disk of radius M l_max about the ankle (M >= n_max):
+    every plan of at most M steps stays on it. Depth N: the smallest N in n_max … M with
+    :math:`d_\infty - d_{N-1} \le` INF_TOL l_max (model without lunge, eq. 16/26a; the offsets of
+    region C, Sec. 7.6.3), else M (at most N_MAX_LIMIT). Returns the regions (levels 1 … N, ∞), N and the ∞ info."""
+    from .regions import N_MAX_LIMIT
+
+    ankle = np.asarray(state.ankle, dtype=float)
+    radius = Polygon(holder).exterior.distance(shapely.geometry.Point(ankle))
+    top = int(min(max(math.floor(radius / model.l_max * (1.0 - 1e-12)), n_max), N_MAX_LIMIT))
+    d_inf = float(model._d_no_lunge(math.inf))
+    depth = max(n_max, 1)
+    while depth < top and d_inf - float(model._d_no_lunge(depth - 1)) > INF_TOL * model.l_max:
+        depth += 1
+    bound = max(d_inf - float(model._d_no_lunge(depth - 1)), 0.0)
+    free = capture_regions(model, state, n_max=depth, chord_tol=chord_tol)
+    exact = free.margin(depth) == free.margin(math.inf)
+    return free, depth, {"depth": depth, "fixed": bool(exact), "bound": 0.0 if exact else bound}
 
 
 def stone_capture_regions(model: GaitModel, state: State, n_max: int, stones: Any, chord_tol: float | None = None
@@ -754,15 +881,18 @@ def stone_capture_regions(model: GaitModel, state: State, n_max: int, stones: An
     calc = model._tame_far_states(state)  # validates the state
     if state.shape != ():
         raise InvalidParameterError("state", "constrain='all' computes the regions of a single state (index the batch)")
-    n_values = tuple(float(n) for n in range(1, int(n_max) + 1))
+    n_values = tuple(float(n) for n in range(1, int(n_max) + 1)) + (math.inf,)
     ankle = np.asarray(state.ankle, dtype=float)
     reach = Polygon(_disk(n_max * model.l_max, True) + ankle)
     tol = 1e-4 * model.l_max if chord_tol is None else float(chord_tol)
     holder = next((p for p in polys if Polygon(p).covers(reach)), None)
     if holder is not None:  # the constraint is void: the unconstrained regions (exact arcs)
-        free = capture_regions(model, state, n_max=int(n_max), chord_tol=chord_tol)
-        geoms = [free.geometry(n) for n in n_values]
-        return StoneCaptureRegions(model, state, n_values, calc, polys, geoms, 0.0, 1, True, tol,
-                                   margins=np.array(free.margins[:-1]))
-    geoms, mixed, n_cells = _levels(model, calc, polys, int(n_max), False)
-    return StoneCaptureRegions(model, state, n_values, calc, polys, geoms, mixed, n_cells, False, tol)
+        free, depth, info = _void_inf(model, state, holder, int(n_max), chord_tol)
+        geoms = [free.geometry(n) for n in n_values[:-1]] + [free.geometry(depth)]
+        outer = geoms[:-1] + [free.geometry(math.inf)]
+        margins = np.array([free.margin(n) for n in n_values[:-1]] + [free.margin(depth)])
+        return StoneCaptureRegions(model, state, n_values, calc, polys, geoms, 0.0, 1, True, tol, margins=margins,
+                                   inf_depth=depth, outer=outer, inf_info=info)
+    geoms, mixed, n_cells, info = _levels(model, calc, polys, int(n_max), False, inf=True)
+    return StoneCaptureRegions(model, state, n_values, calc, polys, geoms, mixed, n_cells, False, tol,
+                               inf_depth=int(info["depth"]))
