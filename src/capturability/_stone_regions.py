@@ -101,8 +101,52 @@ polygon :math:`\max_f \mathbf u_j\cdot\mathbf x < h_H(\mathbf u_j)` on every dir
 margin of :math:`10^{-9} l_{max}` (an undecided piece goes to shapely), so the pieces, hence the
 regions, are those of the plain construction (checked against it in the tests).
 
-The ∞-step level is not part of the result (``n_values`` = 1 … n_max): no finite recursion
-reaches it. Reaction-mass models: an available lunge is used before the first step (region B,
+**The ∞ level** (``n_values`` = 1 … n_max, ∞, as for the unconstrained regions): the first
+footholds from which the state can be captured in *some* finite number of steps, every one on
+a stone; the union of the nested N-step regions. The suffix target sets converge: by eq. (22)
+unrolled, a target of a suffix :math:`(\mathbf s_2, \dots, \mathbf s_n)` of any length and the
+target of its truncation :math:`(\mathbf s_2, \dots, \mathbf s_N)` (the same stance times, capture
+on :math:`\mathbf s_N`; a valid suffix of N - 1 footholds, all within N :math:`l_{max}` of the
+ankle) differ by :math:`b_2\cdots b_{N-1}(\mathbf x_N - \mathbf s_N)`, a product of N - 2 ratios
+:math:`\le\beta`, and :math:`\|\mathbf x_N - \mathbf s_N\| \le l_{max}(\beta + \beta^2 + \dots) =
+l_{max}\beta/(1-\beta)` (:math:`\mathbf x_N` is a convex combination of the later footholds,
+step by step at most :math:`l_{max}` apart). So with the depth N
+
+* **inner ∞ region** = the inner n_max-step region together with the first footholds of the
+  inner suffix sets of depth N (the same construction with the cells of N :math:`l_{max}`; the
+  inner N-step region itself unless PIECES_MAX dropped sets in between): every foothold in it
+  has a true plan of at most N steps (certified as above);
+* **outer ∞ region** = the outer N-step construction with the support function of every
+  suffix set :math:`X` of depth N raised, per direction :math:`\mathbf u`, by the tail bound
+  :math:`\beta^{N-2}\max(0, \max_c h_{E_c}(\mathbf u))`, :math:`E_c = (A \cap D(\mathbf c_c,
+  l_{max}\beta/(1-\beta) + r_c)) \oplus (-c)` (A the convex hull of *all* the stones, where every
+  later foothold and hence :math:`\mathbf x_N` lies; c the cells, :math:`\mathbf c_c, r_c` a centre
+  and circumradius; circumscribed disk polygons), then intersected with the unconstrained ∞
+  region (stones only remove plans; its display polygon widened by 2 chord_tol). A raise of at
+  most :math:`\epsilon` in :math:`h_X` raises :math:`h_{H(X)}` by at most
+  :math:`\beta\epsilon/(1-\beta)`, so the outer ∞ region lies within the depth-N outer
+  construction with every H(X) enlarged by at most
+  :math:`\eta_N = l_{max}\beta^N/(1-\beta)^2` (:attr:`StoneCaptureRegions.inf_bound`).
+
+The depth is adaptive: the smallest N >= max(n_max, 2) with :math:`\eta_N \le` :data:`INF_TOL`
+:math:`l_{max}` (:math:`10^{-3} l_{max}`; N = 9 for the anthropomorphic preset, β = 0.38, and 8 for
+β = e^{-1}), at most :data:`INF_DEPTH_MAX` (16): beyond that (β > 0.58 or so, a short
+:math:`\Delta t_s'`) the depth stops there, the bound is larger than the tolerance and
+:attr:`~StoneCaptureRegions.inf_converged` is False; the result stays certified (inner ⊆ true ⊆
+outer) and the work is bounded (16 levels over at most :data:`CELLS_MAX` cells). The recursion
+stops earlier where it reaches a **fixed point**: a level whose suffix sets equal those of the level
+before, array for array (then every deeper level is the same, the map being deterministic), e.g.
+when no two stones are within l_max of each other (a later step on the same convex stone S adds no
+target: :math:`\mathrm{conv}(S \cup ((1-\beta)S \oplus \beta S)) = S`). Where the outer recursion
+reaches one, :attr:`~StoneCaptureRegions.inf_exact` is True, the tail bound is 0 and the ∞ level
+is the depth-N level with the same inner/outer approximation as the finite levels (exact where
+those are). When one stone holds the disk of radius M :math:`l_{max}` about the ankle (M >=
+n_max; the constraint is void), the ∞ level is taken from the unconstrained regions: inner =
+the unconstrained N-step region (N <= M the smallest with :math:`d_\infty - d_{N-1} \le`
+INF_TOL :math:`l_{max}`, eq. 16/26a: the offsets of region C, Sec. 7.6.3), outer = the
+unconstrained ∞ region, bound :math:`d_\infty - d_{N-1}`.
+
+Reaction-mass models: an available lunge is used before the first step (region B,
 Sec. 7.6.1), as in the unconstrained construction (so "every foothold with a plan" means a plan
 that uses the lunge before the first step); a lunge in progress shifts the effective ICP.
 """
