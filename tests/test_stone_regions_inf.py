@@ -208,4 +208,4 @@ def test_work_limit_stops_the_depth_with_a_flag() -> None:
     assert within(r.geometry(2), r.geometry(math.inf)) and within(r.geometry(math.inf), inf_out)
     # the unconstrained ∞ region bounds the outer one as well (stones only remove plans)
     free = quick.capture_regions(st, n_max=1).geometry(math.inf)
-    assert within(inf_out, free.buffer(3.0 * r.chord_tol))
+    assert within(inf_out, free.buffer(3e-4 * quick.l_max))

@@ -118,15 +118,16 @@ step by step at most :math:`l_{max}` apart). So with the depth N
   has a true plan of at most N steps (certified as above);
 * **outer ∞ region** = the outer N-step construction with the support function of every
   suffix set :math:`X` of depth N raised, per direction :math:`\mathbf u`, by the tail bound
-  :math:`\beta^{N-2}\max(0, \max_c h_{E_c}(\mathbf u))`, :math:`E_c = (A \cap D(\mathbf c_c,
-  l_{max}\beta/(1-\beta) + r_c)) \oplus (-c)` (A the convex hull of *all* the stones, where every
-  later foothold and hence :math:`\mathbf x_N` lies; c the cells, :math:`\mathbf c_c, r_c` a centre
-  and circumradius; circumscribed disk polygons), then intersected with the unconstrained ∞
-  region (stones only remove plans; its display polygon widened by 2 chord_tol). A raise of at
-  most :math:`\epsilon` in :math:`h_X` raises :math:`h_{H(X)}` by at most
-  :math:`\beta\epsilon/(1-\beta)`, so the outer ∞ region lies within the depth-N outer
+  :math:`\beta^{N-2}\min(L, \max(0, \max_c h_{E_c}(\mathbf u)))`, :math:`L = l_{max}\beta/(1-\beta)`,
+  :math:`E_c = (A \cap D(\mathbf c_c, L + r_c)) \oplus (-c)` (A the convex hull of *all* the stones,
+  where every later foothold and hence :math:`\mathbf x_N` lies; c the cells, :math:`\mathbf c_c, r_c`
+  a centre and circumradius; circumscribed disk polygons; both bounds hold on every direction,
+  and each direction is one tangent line of the outer polygons), then intersected with the
+  unconstrained ∞ region (stones only remove plans; its display polygon widened by twice its
+  chord tolerance). A raise of at most :math:`\epsilon` in :math:`h_X` raises :math:`h_{H(X)}` by
+  at most :math:`\beta\epsilon/(1-\beta)`, so the outer ∞ region lies within the depth-N outer
   construction with every H(X) enlarged by at most
-  :math:`\eta_N = l_{max}\beta^N/(1-\beta)^2` (:attr:`StoneCaptureRegions.inf_bound`).
+  :math:`\eta_N = \beta^{N-1} L/(1-\beta) = l_{max}\beta^N/(1-\beta)^2` (:attr:`StoneCaptureRegions.inf_bound`).
 
 The depth is adaptive: the smallest N >= max(n_max, 2) with :math:`\eta_N \le` :data:`INF_TOL`
 :math:`l_{max}` (:math:`10^{-3} l_{max}`; N = 9 for the anthropomorphic preset, β = 0.38, and 8 for
@@ -644,7 +645,8 @@ def _tail(cells: _Cells, rel: list[np.ndarray], u: np.ndarray, opp: np.ndarray, 
     suffix starting at :math:`\mathbf s`: :math:`\mathbf x` is a convex combination of footholds on the stones
     (in their hull A) within ``chain`` = :math:`l_{max}\beta/(1-\beta)` of :math:`\mathbf s`, so
     :math:`\mathbf x - \mathbf s \in \bigcup_c (A \cap D(\mathbf c_c, \mathrm{chain} + r_c)) \oplus (-c)`
-    (:math:`\mathbf c_c, r_c`: a centre and circumradius of cell c; circumscribed disk polygons)."""
+    (:math:`\mathbf c_c, r_c`: a centre and circumradius of cell c; circumscribed disk polygons), and at most
+    ``chain`` on every direction."""
     n_cells = len(cells.cells)
     if n_cells == 0 or not rel:
         return np.zeros(len(u))
@@ -658,7 +660,8 @@ def _tail(cells: _Cells, rel: list[np.ndarray], u: np.ndarray, opp: np.ndarray, 
         return np.zeros(len(u))
     h_near = _Support.of(_verts_all(near[ok]), u).h
     h_cell = _Support.of_padded(_pad([cells.verts[i] for i in np.nonzero(ok)[0]])[0], u).h[:, opp]
-    return scale * np.maximum((h_near + h_cell).max(axis=0), 0.0)  # type: ignore[no-any-return]
+    # per direction both bounds hold (|x - s| <= chain as well): the smaller one (each direction is one tangent line)
+    return scale * np.clip((h_near + h_cell).max(axis=0), 0.0, chain)  # type: ignore[no-any-return]
 
 
 def _inf_depth(beta: float, n_max: int) -> tuple[int, float]:
@@ -842,9 +845,9 @@ class StoneCaptureRegions(CaptureRegions):
             geoms, _m, _c, info = _levels(self.model, self._calc_state, list(self.stones), n_max, True, inf=True)
             if not info["fixed"]:
                 # also inside the unconstrained ∞ region (stones only remove plans), its display polygon
-                # widened by the chord tolerance (within chord_tol of the exact arcs)
-                free = capture_regions(self.model, self.state, n_max=1, chord_tol=self.chord_tol).geometry(math.inf)
-                geoms[-1] = _polygonal(geoms[-1].intersection(free.buffer(2.0 * self.chord_tol, 64)))
+                # (default chord tolerance 1e-4 l_max: within that of the exact arcs) widened by twice that
+                free = capture_regions(self.model, self.state, n_max=1).geometry(math.inf)
+                geoms[-1] = _polygonal(geoms[-1].intersection(free.buffer(2e-4 * self.model.l_max, 64)))
             self._outer, self._inf_info = geoms, info
         return self._outer, self._inf_info
 
