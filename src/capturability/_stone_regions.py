@@ -114,8 +114,10 @@ step by step at most :math:`l_{max}` apart). So with the depth N
 
 * **inner ∞ region** = the inner n_max-step region together with the first footholds of the
   inner suffix sets of depth N (the same construction with the cells of N :math:`l_{max}`; the
-  inner N-step region itself unless PIECES_MAX dropped sets in between): every foothold in it
-  has a true plan of at most N steps (certified as above);
+  inner N-step region itself unless pruning dropped sets in between; the levels beyond n_max
+  keep at most :data:`PIECES_DEEP` = 6 sets per cell, dropping (inner) or merging (outer) the others
+  as above, which halves the work of the ∞ level): every foothold in it has a true plan of at most
+  N steps (certified as above);
 * **outer ∞ region** = the outer N-step construction with the support function of every
   suffix set :math:`X` of depth N raised, per direction :math:`\mathbf u`, by the tail bound
   :math:`\beta^{N-2}\min(L, \max(0, \max_c h_{E_c}(\mathbf u)))`, :math:`L = l_{max}\beta/(1-\beta)`,
@@ -182,6 +184,8 @@ STEP_SIDES = 512
 N_MAX_STONES = 8
 #: Largest number of suffix sets kept per cell and step count (module docstring).
 PIECES_MAX = 12
+#: The same for the levels deeper than n_max that only the ∞ level uses (module docstring, "The ∞ level").
+PIECES_DEEP = 6
 #: Rounds of bisection of the cells of partly reachable pairs, smallest cell (units of l_max), most cells.
 SPLIT_ROUNDS = 3
 CELL_MIN = 1.0 / 50.0
@@ -515,12 +519,13 @@ def _ragged(offs: np.ndarray, which: np.ndarray) -> tuple[np.ndarray, np.ndarray
     return start + np.arange(int(cnt.sum())), cnt
 
 
-def _prune(h: np.ndarray, own: np.ndarray, groups: int, outer: bool) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:
+def _prune(h: np.ndarray, own: np.ndarray, groups: int, outer: bool, pieces: int = PIECES_MAX
+           ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:
     """Per group (the candidate suffix sets of one cell: the rows where ``own == g``, in order), at
-    most PIECES_MAX sets: sorted by the sum of the support function (largest first, stable), drop
+    most ``pieces`` (PIECES_MAX) sets: sorted by the sum of the support function (largest first, stable), drop
     the sets whose support function is below an earlier one's on every direction (inside its outer
-    polygon: the inner union stays inner, the outer union outer) among the first 3 PIECES_MAX, then
-    beyond PIECES_MAX drop the others (inner) or merge them into the hull of their union (outer:
+    polygon: the inner union stays inner, the outer union outer) among the first 3 ``pieces``, then
+    beyond ``pieces`` drop the others (inner) or merge them into the hull of their union (outer:
     the largest support on every direction).
 
     Returns the support functions of the kept sets (grouped, in order), their input rows (inner;
@@ -533,7 +538,7 @@ def _prune(h: np.ndarray, own: np.ndarray, groups: int, outer: bool) -> tuple[np
     size = np.bincount(own_s, minlength=groups)
     offs = np.concatenate([[0], np.cumsum(size)])
     rank = np.arange(n_rows) - offs[own_s]
-    m = np.minimum(size, 3 * PIECES_MAX)
+    m = np.minimum(size, 3 * pieces)
     top = rank < m[own_s]
     mt = int(m.max(initial=0))
     top_rows = order[top]
@@ -571,10 +576,10 @@ def _prune(h: np.ndarray, own: np.ndarray, groups: int, outer: bool) -> tuple[np
     kr = csum[1:] - 1 - csum[offs[:-1]][own_s]  # rank among the kept sets of the group
     n_kept = csum[offs[1:]] - csum[offs[:-1]]
     if not outer:
-        final = order[kept & (kr < PIECES_MAX)]
+        final = order[kept & (kr < pieces)]
         return h[final], final, np.concatenate([[0], np.cumsum(np.bincount(own[final], minlength=groups))])
-    has_rest = (n_kept >= PIECES_MAX) | (size > m)
-    final_s = kept & ~(has_rest[own_s] & (kr >= PIECES_MAX - 1))
+    has_rest = (n_kept >= pieces) | (size > m)
+    final_s = kept & ~(has_rest[own_s] & (kr >= pieces - 1))
     rest = order[has_rest[own_s] & ~final_s & (kept | ~top)]  # grouped (the sort is by group first)
     final = order[final_s]
     gr = np.nonzero(has_rest)[0]
@@ -588,7 +593,7 @@ def _prune(h: np.ndarray, own: np.ndarray, groups: int, outer: bool) -> tuple[np
     return np.concatenate(out_h)[srt], None, np.concatenate([[0], np.cumsum(np.bincount(oo, minlength=groups))])
 
 
-def _suffix_sets(cells: _Cells, u: np.ndarray, beta: float, levels: int, outer: bool
+def _suffix_sets(cells: _Cells, u: np.ndarray, beta: float, levels: int, outer: bool, deep: int | None = None
                  ) -> tuple[list[tuple[np.ndarray, np.ndarray | None, np.ndarray]], int | None]:
     r"""Suffix target sets per level m = 0 … levels-1: (h, p, offsets), the sets of cell c in rows
     offsets[c]:offsets[c+1] (cell c followed by at most m more footholds, eq. (22) unrolled):
@@ -596,6 +601,7 @@ def _suffix_sets(cells: _Cells, u: np.ndarray, beta: float, levels: int, outer: 
     over the pairs (S, X's cell), all cells at once. The support points p (only the inner
     approximation draws them; ``None`` for the outer one) are formed for the kept sets only.
 
+    Levels m >= ``deep`` (those only the ∞ level uses) keep at most :data:`PIECES_DEEP` sets per cell.
     Also returns the level m at which the recursion reached a fixed point (level m equal to level
     m-1, array for array: then every later level is level m-1 too, the map being deterministic),
     or ``None``; from there the list holds level m-1 again up to ``levels``."""
@@ -621,7 +627,8 @@ def _suffix_sets(cells: _Cells, u: np.ndarray, beta: float, levels: int, outer: 
         grown += sh * (1.0 - beta)  # (1-β)S ⊕ βX
         np.maximum(sh, grown, out=grown)  # conv(S ∪ ((1-β)S ⊕ βX))
         own = np.concatenate([np.arange(n_cells), cells.pair_a[which]])
-        kh, src, koffs = _prune(cand, own, n_cells, outer)
+        kh, src, koffs = _prune(cand, own, n_cells, outer,
+                                PIECES_MAX if deep is None or _m < deep else PIECES_DEEP)
         kp = None
         if p is not None and src is not None:
             is_grown = src >= n_cells
@@ -705,7 +712,7 @@ def _levels(model: GaitModel, calc: State, stones: list[np.ndarray], n_max: int,
         c_sup = _Support(c_sup.h + rho, c_sup.p + rho * u[None])
     c_poly = (c_sup.outer(u) if outer else c_sup.inner())[0]
     # suffix sets: target sets X of cell c followed by at most m more footholds
-    suffix, fixed_at = _suffix_sets(cells, u, beta, max(depth - 1, 1), outer)
+    suffix, fixed_at = _suffix_sets(cells, u, beta, max(depth - 1, 1), outer, deep=max(n_max - 1, 1))
     first = cells.first
     r1_parts = shapely.intersection(first[~shapely.is_empty(first)], c_poly) if n_cells else []
     out = [shapely.union_all(r1_parts) if len(r1_parts) else Polygon()]
