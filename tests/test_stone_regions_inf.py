@@ -190,6 +190,13 @@ def test_row_just_above_l_max_stops_after_a_step_on_the_same_stone() -> None:
     assert len(no) == 2
     for p in no:
         assert not is_capturable_on_stones(FINITE, st, above, 8, first_step=p, approximation="outer"), p
+    # and below l_max: a first foothold of the inner ∞ region has a true plan (inscribed circles) of at
+    # most 8 steps, none of at most 2 (circumscribed)
+    yes = sample(below.geometry(math.inf), rng, 1, 2e-3)
+    assert len(yes) == 1
+    row_below = row(0.93, 8, 0.03, x0=0.6)
+    assert not is_capturable_on_stones(FINITE, pushed, row_below, 2, first_step=yes[0], approximation="outer")
+    assert is_capturable_on_stones(FINITE, pushed, row_below, 8, first_step=yes[0], approximation="inner")
 
 
 def test_work_limit_stops_the_depth_with_a_flag() -> None:

@@ -72,7 +72,8 @@ __all__ = ["SIDES", "TIME_GRID", "StoneProgramTimeLimit", "StoneSolution", "N_ST
 SIDES = 32
 #: Delays (units of 1/omega0) beyond dt_step of the stances after the first step.
 TIME_GRID: tuple[float, ...] = (0.0, 0.05, 0.1, 0.2, 0.3, 0.5, 0.75, 1.0, 1.5, 2.0, 3.0)
-#: Largest number of steps accepted (the program grows with n x (stones + time options)).
+#: Largest number of steps accepted (the program grows with n x (stones + time options); 12 for the checks of
+#: the ∞ level of the stone regions, plans longer than their n_max).
 N_STONES_MAX = 12
 #: Default time limit of one program (s).
 TIME_LIMIT = 20.0
