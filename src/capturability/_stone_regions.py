@@ -116,7 +116,7 @@ step by step at most :math:`l_{max}` apart). So with the depth N
   inner suffix sets of depth N (the same construction with the cells of N :math:`l_{max}`; the
   inner N-step region itself unless pruning dropped sets in between; the levels beyond n_max
   keep at most :data:`PIECES_DEEP` = 6 sets per cell, dropping (inner) or merging (outer) the others
-  as above, which halves the work of the ∞ level): every foothold in it has a true plan of at most
+  as above, about 40 % less suffix work on the bench): every foothold in it has a true plan of at most
   N steps (certified as above);
 * **outer ∞ region** = the outer N-step construction with the support function of every
   suffix set :math:`X` of depth N raised, per direction :math:`\mathbf u`, by the tail bound
