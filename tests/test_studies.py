@@ -245,12 +245,9 @@ def cluster2() -> Iterator[str]:
 @pytest.fixture(scope="module")
 def cluster8() -> Iterator[str]:
     """A local cluster of 8 single-threaded workers in this process (threads: cheap), reached over TCP on 127.0.0.1."""
-    import logging
+    from capturability.studies.engine import local_cluster
 
-    from distributed import LocalCluster
-
-    with LocalCluster(n_workers=8, threads_per_worker=1, processes=False, protocol="tcp", host="127.0.0.1",
-                      dashboard_address=None, silence_logs=logging.ERROR) as cluster:
+    with local_cluster(8, processes=False, protocol="tcp") as cluster:
         yield cluster.scheduler_address
 
 
@@ -345,6 +342,48 @@ def test_local_workers_keep_their_heap_between_chunks(cluster2: str) -> None:
         c.wait_for_workers(2, timeout=60)  # a worker killed by an earlier test may still be restarting
         got = c.run(env)
     assert len(got) == 2 and all(v == MALLOC_ENV for v in got.values()), got
+
+
+def test_a_study_cluster_starts_without_the_port_8787_warning(tmp_path: Path) -> None:
+    """The local cluster of a study puts the scheduler's HTTP server on a random port of 127.0.0.1: no "Port 8787 is
+    already in use" warning while another process holds 8787 (held here), and nothing listens beyond 127.0.0.1."""
+    import warnings
+
+    from capturability.studies.engine import local_cluster
+
+    hold = socket.socket()
+    try:
+        hold.bind(("127.0.0.1", 8787))
+        hold.listen(1)
+    except OSError:  # already held by another process: the same situation
+        pass
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            rep = studies.run_study(spec_from_dict(MC_SMALL), tmp_path / "w", workers=1)
+            with local_cluster(1, processes=False, protocol="tcp") as cluster:
+                http = cluster.scheduler.http_server
+                assert http.address == "127.0.0.1" and http.port != 8787
+    finally:
+        hold.close()
+    assert rep.workers == 1 and len(rep.computed) == rep.n_chunks
+    ports = [str(w.message) for w in caught if "already in use" in str(w.message)]
+    assert not ports, ports
+
+
+def test_a_cluster_without_workers_fails_the_study_after_the_timeout(tmp_path: Path) -> None:
+    """A scheduler that has no worker: the wait is given up after ``no_worker_timeout`` (the watchdog of
+    engine.drain cancels the chunks), with a clear error, instead of waiting forever."""
+    from capturability.studies.engine import local_cluster
+
+    with local_cluster(0, processes=False, protocol="tcp") as cluster:
+        t0 = time.monotonic()
+        with pytest.raises(studies.StudyFailedError, match="has had no workers for 1 s") as info:
+            studies.run_study(spec_from_dict(MC_SMALL), tmp_path / "n", scheduler=cluster.scheduler_address,
+                              no_worker_timeout=1.0)
+        waited = time.monotonic() - t0
+    assert 1.0 < waited < 15.0, waited  # checks every second: given up 1-3 s after the start
+    assert not info.value.report.computed and not list((tmp_path / "n" / "chunks").glob("chunk-*.parquet"))
 
 
 def test_a_worker_that_cannot_see_the_study_dir_sends_the_file(serial: dict[str, pd.DataFrame], cluster8: str,
@@ -527,7 +566,8 @@ def dask_cluster(tmp_path: Path) -> Iterator[str]:
     addr = f"tcp://127.0.0.1:{port}"
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT / "src"), os.environ.get("PYTHONPATH", "")])}
     logs = [open(tmp_path / n, "w") for n in ("scheduler.log", "worker.log")]  # noqa: SIM115
-    procs = [subprocess.Popen([str(DASK), "scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"],
+    procs = [subprocess.Popen([str(DASK), "scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard",
+                               "--dashboard-address", "127.0.0.1:0"],
                               env=env, stdout=logs[0], stderr=subprocess.STDOUT, start_new_session=True)]
     try:
         deadline = time.monotonic() + 30

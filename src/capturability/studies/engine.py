@@ -32,6 +32,7 @@ import logging
 import os
 import secrets
 import socket
+import threading
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
@@ -310,17 +311,25 @@ def dask_client(scheduler: str | None, workers: int | None, connect_timeout: flo
 
 
 def drain(client: Any, futures: list[Any], on_done: Callable[[Any, Any], None], *, no_worker_timeout: float = 60.0,
-          check_interval: float = 1.0, poll: float = 0.02) -> bool:
-    """Hand each of ``futures`` to ``on_done(future, result)`` as it completes, then release it.
+          check_interval: float = 1.0) -> bool:
+    """Hand each of ``futures`` to ``on_done(future, result)`` as it completes.
 
     A completed future is finished (``result`` is its result), erred (its task raised after
     its retries, or its worker died too often: ``future.exception()``) or cancelled;
     ``on_done`` tells them apart by ``future.status``. The results are fetched from the
     workers in the background as the tasks finish, many at once (``as_completed(...,
     with_results=True)``), not one round trip after another in this thread: fetching them one
-    by one made the client the bottleneck of short tasks. Waiting polls every ``poll`` s and
+    by one made the client the bottleneck of short tasks. This thread sleeps until a result
+    is there (no polling interval between a task's end and its hand-over). A watchdog thread
     checks every ``check_interval`` s that the cluster still has a worker, because a cluster
-    that has lost every worker would make Dask wait forever.
+    that has lost every worker would make Dask wait forever; when it has had none for
+    ``no_worker_timeout`` s, the remaining futures are cancelled and the wait ends.
+
+    The futures handed over are released in batches, at most one batch per
+    ``check_interval`` s while others are still running (so that a long study does not keep
+    every result on the workers); the last ones are left to the caller, who closes the client
+    or drops them. Releasing them at the very end would only delay the client's closing
+    message: Dask's client sends its messages at most every 10 ms.
 
     Parameters
     ----------
@@ -331,8 +340,8 @@ def drain(client: Any, futures: list[Any], on_done: Callable[[Any, Any], None], 
         when ``future.status == "finished"``).
     no_worker_timeout : float
         Seconds (s) the cluster may have no worker at all before the wait is given up.
-    check_interval, poll : float
-        Seconds (s) between worker checks, and between polls of the completed futures.
+    check_interval : float
+        Seconds (s) between worker checks, and between releases of handed-over futures.
 
     Returns
     -------
@@ -343,30 +352,48 @@ def drain(client: Any, futures: list[Any], on_done: Callable[[Any, Any], None], 
     """
     from distributed import as_completed
 
-    try:
-        queue = as_completed(futures, loop=client.loop, with_results=True, raise_errors=False)
+    stop, starved = threading.Event(), threading.Event()
+
+    def watch() -> None:
         no_workers_since: float | None = None
-        last_check = time.monotonic()
+        while not stop.wait(check_interval):
+            try:
+                n = len(client.nthreads())
+            except Exception:  # noqa: BLE001 - a client that is closing: the main thread sees it
+                return
+            now = time.monotonic()
+            if n:
+                no_workers_since = None
+            elif no_workers_since is None:
+                no_workers_since = now
+            elif now - no_workers_since > no_worker_timeout:
+                starved.set()
+                client.cancel([f for f in futures if not f.done()])  # wakes the main thread
+                return
+
+    queue = as_completed(futures, loop=client.loop, with_results=True, raise_errors=False)
+    watchdog = threading.Thread(target=watch, name="capturability-drain-watchdog", daemon=True)
+    watchdog.start()
+    handled: list[Any] = []
+    last_release = time.monotonic()
+    try:
         while not queue.is_empty():
-            batch = queue.next_batch(block=False)
-            if not batch:
-                time.sleep(poll)
-                now = time.monotonic()
-                if now - last_check < check_interval:
-                    continue
-                last_check = now
-                if client.nthreads():
-                    no_workers_since = None
-                elif no_workers_since is None:
-                    no_workers_since = now
-                elif now - no_workers_since > no_worker_timeout:
-                    return False
-                continue
+            batch = queue.next_batch(block=True)
+            if starved.is_set():
+                return False
             for fut, result in batch:
                 on_done(fut, result)
-                fut.release()
-        return True
+                handled.append(fut)
+            now = time.monotonic()
+            if now - last_release >= check_interval and not queue.is_empty():
+                for fut in handled:
+                    fut.release()
+                handled.clear()
+                last_release = now
+        return not starved.is_set()
     finally:
+        stop.set()
+        watchdog.join()
         unfinished = [f for f in futures if not f.done()]
         if unfinished:
             client.cancel(unfinished)
@@ -410,12 +437,21 @@ def local_cluster(n_workers: int, **kwargs: Any) -> Any:
     ``MALLOC_TRIM_THRESHOLD_=65536`` both return the memory to the system after every chunk:
     the states of a basin chunk took 14.3 ms CPU that way and 3.6 ms with these settings, the
     whole chunk 19 ms and 13 ms (``bench/studies.py`` shape, one process).
+
+    No dashboard, and no fixed port: ``dashboard_address=None`` only leaves out the Bokeh
+    pages, the scheduler still starts its HTTP server (health and metrics routes) on port
+    8787, or on a random port with a "Port 8787 is already in use" warning when another
+    cluster has it. The scheduler's own options (LocalCluster's ``scheduler_kwargs``:
+    ``dashboard=False``, ``dashboard_address="127.0.0.1:0"``) put that server on a random
+    port of 127.0.0.1. ``kwargs`` are passed to :class:`~distributed.LocalCluster` (its
+    ``scheduler_kwargs`` merged over these).
     """
     import dask
     from distributed import LocalCluster
 
+    sched = {"dashboard": False, "dashboard_address": "127.0.0.1:0", **(kwargs.pop("scheduler_kwargs", None) or {})}
     opts: dict[str, Any] = {"threads_per_worker": 1, "processes": True, "host": "127.0.0.1", "scheduler_port": 0,
-                            "dashboard_address": None, "silence_logs": logging.ERROR, **kwargs}
+                            "dashboard_address": None, "silence_logs": logging.ERROR, "scheduler_kwargs": sched, **kwargs}
     env = {f"distributed.nanny.pre-spawn-environ.{k}": v for k, v in MALLOC_ENV.items()}
     with dask.config.set(env):
         return LocalCluster(n_workers=n_workers, **opts)
@@ -526,9 +562,10 @@ def run_study(spec: StudySpec | str | os.PathLike[str], out: str | os.PathLike[s
             report.startup_time = time.perf_counter() - t0
             t1 = time.perf_counter()
             tag = spec_hash(spec)[:12]
-            keys = {f"study-{tag}-chunk-{i}": i for i in todo}
-            futures = [client.submit(_chunk_task, spec, i, marker, str(store.path.resolve()), token, version, key=k,
-                                     retries=retries, pure=False) for k, i in keys.items()]
+            keys = {f"study-{tag}-chunk-{i:06d}": i for i in todo}
+            # one graph for all chunks (one message to the scheduler, the spec serialised once), not a submit each
+            futures = client.map(_chunk_task, [spec] * len(todo), todo, key=list(keys), retries=retries, pure=False,
+                                 crash_marker=marker, out=str(store.path.resolve()), token=token, version=version)
 
             def on_done(fut: Any, result: Any) -> None:
                 i = keys[fut.key]
