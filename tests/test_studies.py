@@ -330,7 +330,8 @@ def test_a_dying_worker_is_retried_and_reported(serial: dict[str, pd.DataFrame],
 
 
 def test_local_workers_keep_their_heap_between_chunks(cluster2: str) -> None:
-    """The study's local workers start with the malloc settings of engine.MALLOC_ENV (not Dask's trim-everything)."""
+    """The study's local workers start with the malloc settings of engine.MALLOC_ENV (not Dask's trim-everything),
+    and without Dask's statistical profiler."""
     from distributed import Client
 
     from capturability.studies.engine import MALLOC_ENV
@@ -338,10 +339,15 @@ def test_local_workers_keep_their_heap_between_chunks(cluster2: str) -> None:
     def env() -> dict[str, str | None]:
         return {k: os.environ.get(k) for k in MALLOC_ENV}
 
+    def profiling(dask_worker: Any) -> bool:  # Dask's statistical profiler: a periodic callback every 10 ms
+        return "profile" in dask_worker.periodic_callbacks
+
     with Client(cluster2, timeout="10s") as c:
         c.wait_for_workers(2, timeout=60)  # a worker killed by an earlier test may still be restarting
         got = c.run(env)
+        profiled = c.run(profiling)
     assert len(got) == 2 and all(v == MALLOC_ENV for v in got.values()), got
+    assert profiled and not any(profiled.values()), profiled
 
 
 def test_a_study_cluster_starts_without_the_port_8787_warning(tmp_path: Path) -> None:

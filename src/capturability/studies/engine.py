@@ -445,6 +445,11 @@ def local_cluster(n_workers: int, **kwargs: Any) -> Any:
     ``dashboard=False``, ``dashboard_address="127.0.0.1:0"``) put that server on a random
     port of 127.0.0.1. ``kwargs`` are passed to :class:`~distributed.LocalCluster` (its
     ``scheduler_kwargs`` merged over these).
+
+    The workers do not run Dask's statistical profiler (``distributed.worker.profile.enabled``),
+    which samples every thread's stack every 10 ms for the dashboard's profile page: there is no
+    dashboard, and the samples took the GIL from the chunk being computed (worker CPU outside the
+    chunks, 10 basin chunks of 10^6 cells: 48 ms with it, 39 ms without, load 3.3).
     """
     import dask
     from distributed import LocalCluster
@@ -452,7 +457,8 @@ def local_cluster(n_workers: int, **kwargs: Any) -> Any:
     sched = {"dashboard": False, "dashboard_address": "127.0.0.1:0", **(kwargs.pop("scheduler_kwargs", None) or {})}
     opts: dict[str, Any] = {"threads_per_worker": 1, "processes": True, "host": "127.0.0.1", "scheduler_port": 0,
                             "dashboard_address": None, "silence_logs": logging.ERROR, "scheduler_kwargs": sched, **kwargs}
-    env = {f"distributed.nanny.pre-spawn-environ.{k}": v for k, v in MALLOC_ENV.items()}
+    env: dict[str, Any] = {f"distributed.nanny.pre-spawn-environ.{k}": v for k, v in MALLOC_ENV.items()}
+    env["distributed.worker.profile.enabled"] = False  # read by the workers (the nanny hands them this config)
     with dask.config.set(env):
         return LocalCluster(n_workers=n_workers, **opts)
 
