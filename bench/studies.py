@@ -12,9 +12,13 @@ thread CPU time per item of every run (robust to other processes on the machine:
 wall-time ratio is low but the CPU per item is the same in all runs, the machine was busy).
 The workers write their own chunk files (they share this machine's file system); this
 process gets the workers' malloc settings (``engine.tune_malloc``) for a like-for-like serial
-baseline. The last lines (``SUMMARY``) give the ratio of each study against its target.
+baseline. The CPU time of this process (client, schedulers, nannies) and of the worker processes
+per run is printed too (Dask's own work). Besides the single-model basin (``--model``, point foot:
+the target's line), a basin over the models of the shipped example ``basin_fig1`` (``--models``,
+the same number of states in all) is run, as studies usually ask for every model. The last lines
+(``SUMMARY``) give the ratio of each study against its target.
 
-    python bench/studies.py                       # 10^7-state basin, 10^5-push Monte Carlo
+    python bench/studies.py                       # 10^7-state basins (point foot; 3 models), 10^5-push Monte Carlo
     python bench/studies.py --basin-states 1e6 --pushes 2000 --model point_foot
 """
 
@@ -49,10 +53,26 @@ def _warm() -> bool:
     return _compiled.wait("_fast_capture") is not None
 
 
+def _process_cpu(pids: list[int]) -> float:
+    """CPU seconds (user + system, all threads) of the processes ``pids`` so far (psutil; 10 ms resolution)."""
+    import psutil
+
+    total = 0.0
+    for pid in pids:
+        try:
+            t = psutil.Process(pid).cpu_times()
+        except psutil.Error:  # a worker replaced by its nanny
+            continue
+        total += t.user + t.system
+    return total
+
+
 def run_three(spec: studies.StudySpec, root: Path, label: str, unit: str, repeat: int = 1) -> dict[str, Any]:
     """Serial, 1-worker and 2-worker runs of ``spec``, ``repeat`` rounds interleaved (serial, 1, 2, serial, 1, 2, ...)
     so that a change of the machine's load hits every configuration alike; the best (shortest) wall time of each is
-    used for the ratios, as usual for benchmarks on a shared machine."""
+    used for the ratios, as usual for benchmarks on a shared machine. Besides the chunks' thread CPU, the CPU time of
+    this process (the client, and the local clusters' schedulers and nannies) and of the worker processes (all their
+    threads) is measured per run: Dask's own work, also robust to load."""
     from distributed import Client
 
     from capturability.studies.engine import local_cluster
@@ -64,23 +84,29 @@ def run_three(spec: studies.StudySpec, root: Path, label: str, unit: str, repeat
           f"{repeat} round(s)  [{_load()}]")
     walls: dict[int, list[float]] = {0: [], 1: [], 2: []}
     cpu_runs: dict[int, list[float]] = {0: [], 1: [], 2: []}
+    own_cpu: dict[int, list[float]] = {0: [], 1: [], 2: []}
+    worker_cpu: dict[int, list[float]] = {0: [], 1: [], 2: []}
     best: dict[int, Any] = {}
     ref = None
     with contextlib.ExitStack() as stack:
-        clusters = {}
+        clusters, pids = {}, {}
         for n in (1, 2):  # the clusters run_study would start, started and warmed up before the clock starts
             clusters[n] = stack.enter_context(local_cluster(n))
             with Client(clusters[n]) as client:
                 client.run(_warm)  # imports and compiled kernels loaded on every worker
+                pids[n] = list(client.run(os.getpid).values())
         for r in range(repeat):
             for n in (0, 1, 2):
                 out = root / f"w{n}-{r}"
+                w0, c0 = _process_cpu(pids.get(n, [])), time.process_time()
                 t0 = time.perf_counter()
                 if n == 0:
                     rep = studies.run_study(spec, out, workers=0)
                 else:
                     rep = studies.run_study(spec, out, scheduler=clusters[n].scheduler_address)
                 wall = time.perf_counter() - t0
+                own_cpu[n].append(time.process_time() - c0)
+                worker_cpu[n].append(_process_cpu(pids.get(n, [])) - w0)
                 walls[n].append(wall)
                 cpu_runs[n].append(rep.cpu_time)
                 if n not in best or wall < best[n][0]:
@@ -111,10 +137,16 @@ def run_three(spec: studies.StudySpec, root: Path, label: str, unit: str, repeat
     print(f"CPU time per item (thread CPU s of computing and writing, robust to load): serial {1e6 * cpus[0] / items:.3f} us, "
           f"1 worker {1e6 * cpus[1] / items:.3f} us, 2 workers {1e6 * cpus[2] / items:.3f} us (2-worker / 1-worker CPU "
           f"per item {cpus[2] / cpus[1]:.3f}: extra work of running in parallel)")
+    own = {n: statistics.median(own_cpu[n]) for n in (0, 1, 2)}
+    wrk = {n: statistics.median(worker_cpu[n]) for n in (1, 2)}
+    print(f"CPU per run (medians; 10 ms resolution): this process (client, schedulers, nannies) 1 worker "
+          f"{1e3 * own[1]:.0f} ms, 2 workers {1e3 * own[2]:.0f} ms; worker processes beyond the chunks' threads 1 worker "
+          f"{1e3 * (wrk[1] - statistics.median(cpu_runs[1])):.0f} ms, 2 workers "
+          f"{1e3 * (wrk[2] - statistics.median(cpu_runs[2])):.0f} ms (serial run: {1e3 * own[0]:.0f} ms in all)")
     print(f"results identical across serial, 1 and 2 workers ({3 * repeat} runs): yes")
     return {"serial": serial, "w1": w1, "w2": w2, "ratio": ratio, "median_ratio": median, "repeat": repeat,
             "items": items, "chunks": chunks, "cpu_us": {k: 1e6 * c / items for k, c in cpus.items()},
-            "load": os.getloadavg()[0]}
+            "client_ms": {n: 1e3 * own[n] for n in (1, 2)}, "load": os.getloadavg()[0]}
 
 
 def summary(label: str, r: dict, target: float | None) -> str:
@@ -124,7 +156,8 @@ def summary(label: str, r: dict, target: float | None) -> str:
     return (f"SUMMARY {label}: 2-worker / 1-worker throughput {r['ratio']:.2f}x{verdict} (best of {r['repeat']} "
             f"interleaved rounds; medians {r['median_ratio']:.2f}x); best wall serial {r['serial']:.2f} s, "
             f"1 worker {r['w1']:.2f} s, 2 workers {r['w2']:.2f} s; {r['items']} items, {r['chunks']} chunks; CPU per item "
-            f"serial/1/2 workers {cpu[0]:.3f}/{cpu[1]:.3f}/{cpu[2]:.3f} us; load {r['load']:.2f} on {os.cpu_count()} CPUs "
+            f"serial/1/2 workers {cpu[0]:.3f}/{cpu[1]:.3f}/{cpu[2]:.3f} us; client-process CPU per run 1/2 workers "
+            f"{r['client_ms'][1]:.0f}/{r['client_ms'][2]:.0f} ms; load {r['load']:.2f} on {os.cpu_count()} CPUs "
             f"(ratio trustworthy only on an idle machine: load < 1)")
 
 
@@ -165,6 +198,10 @@ def main() -> None:
                          "per-task overhead; 250,000-cell chunks of ~30 ms cost the client process"
                          " 12 ms of CPU per task, py-spy: Dask's messaging, on the same 2 cores)")
     ap.add_argument("--model", default="point_foot", help="model variant of the basin (default point_foot)")
+    ap.add_argument("--models", default="point_foot,finite_foot,reaction_mass",
+                    help="model variants of a second basin study (comma-separated; default: those of the shipped "
+                         "example basin_fig1), with about as many states in all (cells x models) as --basin-states; "
+                         "'' skips it. The single-model basin above is always run and reported")
     ap.add_argument("--pushes", type=float, default=1e5, help="pushes of the Monte Carlo study (default 1e5)")
     ap.add_argument("--mc-chunk", type=int, default=5000, help="pushes per chunk")
     ap.add_argument("--mc-model", default="point_foot", help="model variant of the Monte Carlo study (default point_foot)")
@@ -188,6 +225,17 @@ def main() -> None:
                                               "icp_y": {"min": -0.8, "max": 0.8, "num": side}}})
             lines.append(summary("basin", run_three(basin, root / "basin", f"capture basin {side}x{side} = {side * side} "
                                                                            f"states ({args.model})", "states", args.repeat), 1.6))
+            models = [m for m in args.models.split(",") if m]
+            if models:
+                side_m = max(2, round((args.basin_states / len(models)) ** 0.5))
+                multi = spec_from_dict({"kind": "basin", "name": "bench_basin_models", "chunk_size": args.basin_chunk,
+                                        "model": {"variants": models},
+                                        "basin": {"icp_x": {"min": -0.8, "max": 0.8, "num": side_m},
+                                                  "icp_y": {"min": -0.8, "max": 0.8, "num": side_m}}})
+                label = (f"capture basin {side_m}x{side_m} cells x {len(models)} models = {side_m * side_m * len(models)} "
+                         f"states ({', '.join(models)})")
+                lines.append(summary(f"basin, {len(models)} models", run_three(multi, root / "basin_models", label, "states",
+                                                                               args.repeat), 1.6))
         if "mc" not in args.skip:
             mc_dict = {"kind": "monte_carlo", "name": "bench_mc", "seed": 1, "chunk_size": args.mc_chunk,
                        "model": {"variants": [args.mc_model]},
