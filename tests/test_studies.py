@@ -392,6 +392,24 @@ def test_a_cluster_without_workers_fails_the_study_after_the_timeout(tmp_path: P
     assert not info.value.report.computed and not list((tmp_path / "n" / "chunks").glob("chunk-*.parquet"))
 
 
+def test_drain_raises_what_the_worker_check_raised(monkeypatch: pytest.MonkeyPatch) -> None:
+    """engine.drain's watchdog cannot ask the scheduler for its workers (here: it raises, as when the scheduler is
+    gone): the wait ends with that error instead of going on forever, and the pending futures are cancelled."""
+    from distributed import Client
+
+    from capturability.studies.engine import drain, local_cluster
+
+    with local_cluster(0, processes=False, protocol="tcp") as cluster, Client(cluster, set_as_default=False) as client:
+        fut = client.submit(abs, -1, pure=False)  # never runs: no worker
+        monkeypatch.setattr(client, "nthreads", lambda: (_ for _ in ()).throw(OSError("scheduler gone (test)")))
+        seen: list[Any] = []
+        t0 = time.monotonic()
+        with pytest.raises(OSError, match="scheduler gone"):
+            drain(client, [fut], lambda f, r: seen.append(f), check_interval=0.1)
+        assert time.monotonic() - t0 < 10.0
+        assert not seen and fut.cancelled()
+
+
 def test_a_worker_that_cannot_see_the_study_dir_sends_the_file(serial: dict[str, pd.DataFrame], cluster8: str,
                                                                 tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """Workers that do not read the client's token in the study directory (a remote cluster without a shared

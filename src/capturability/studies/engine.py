@@ -28,6 +28,7 @@ once (:mod:`.storage`), so that an interrupted study resumes where it stopped.
 from __future__ import annotations
 
 import contextlib
+import copy
 import logging
 import os
 import secrets
@@ -349,17 +350,31 @@ def drain(client: Any, futures: list[Any], on_done: Callable[[Any, Any], None], 
         True when every future was handed over; False when the cluster had no worker for
         ``no_worker_timeout`` s. The futures not handed over are cancelled, also when
         ``on_done`` raises or the wait is interrupted.
+
+    Raises
+    ------
+    Exception
+        What the watchdog's check of the workers raised (e.g. the scheduler is gone), after the
+        futures are cancelled.
     """
     from distributed import as_completed
 
     stop, starved = threading.Event(), threading.Event()
+    failure: list[BaseException] = []
+
+    def give_up() -> None:  # the pending futures are cancelled, which wakes the main thread
+        with contextlib.suppress(Exception):
+            client.cancel([f for f in futures if not f.done()])
 
     def watch() -> None:
         no_workers_since: float | None = None
         while not stop.wait(check_interval):
             try:
                 n = len(client.nthreads())
-            except Exception:  # noqa: BLE001 - a client that is closing: the main thread sees it
+            except Exception as exc:  # noqa: BLE001 - e.g. the scheduler is gone: raised in the main thread
+                failure.append(exc)
+                starved.set()
+                give_up()
                 return
             now = time.monotonic()
             if n:
@@ -368,7 +383,7 @@ def drain(client: Any, futures: list[Any], on_done: Callable[[Any, Any], None], 
                 no_workers_since = now
             elif now - no_workers_since > no_worker_timeout:
                 starved.set()
-                client.cancel([f for f in futures if not f.done()])  # wakes the main thread
+                give_up()
                 return
 
     queue = as_completed(futures, loop=client.loop, with_results=True, raise_errors=False)
@@ -378,10 +393,9 @@ def drain(client: Any, futures: list[Any], on_done: Callable[[Any, Any], None], 
     last_release = time.monotonic()
     try:
         while not queue.is_empty():
-            batch = queue.next_batch(block=True)
-            if starved.is_set():
-                return False
-            for fut, result in batch:
+            for fut, result in queue.next_batch(block=True):
+                if starved.is_set() and fut.status == "cancelled":
+                    continue  # given up by the watchdog: not handed over (the chunks finished meanwhile are)
                 on_done(fut, result)
                 handled.append(fut)
             now = time.monotonic()
@@ -390,6 +404,8 @@ def drain(client: Any, futures: list[Any], on_done: Callable[[Any, Any], None], 
                     fut.release()
                 handled.clear()
                 last_release = now
+        if failure:
+            raise failure[0]
         return not starved.is_set()
     finally:
         stop.set()
@@ -458,8 +474,12 @@ def local_cluster(n_workers: int, **kwargs: Any) -> Any:
     opts: dict[str, Any] = {"threads_per_worker": 1, "processes": True, "host": "127.0.0.1", "scheduler_port": 0,
                             "dashboard_address": None, "silence_logs": logging.ERROR, "scheduler_kwargs": sched, **kwargs}
     env: dict[str, Any] = {f"distributed.nanny.pre-spawn-environ.{k}": v for k, v in MALLOC_ENV.items()}
-    env["distributed.worker.profile.enabled"] = False  # read by the workers (the nanny hands them this config)
+    env["distributed.worker.profile.enabled"] = False
     with dask.config.set(env):
+        if opts["processes"] and "config" not in opts:
+            # the nanny's copy of the configuration, for the worker it starts and those it restarts after a death:
+            # a shallow merge with this process's, whose nested values go back when this block ends
+            opts["config"] = {"distributed": copy.deepcopy(dask.config.get("distributed"))}
         return LocalCluster(n_workers=n_workers, **opts)
 
 
