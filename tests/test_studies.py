@@ -331,7 +331,8 @@ def test_a_dying_worker_is_retried_and_reported(serial: dict[str, pd.DataFrame],
 
 def test_local_workers_keep_their_heap_between_chunks(cluster2: str) -> None:
     """The study's local workers start with the malloc settings of engine.MALLOC_ENV (not Dask's trim-everything),
-    and without Dask's statistical profiler."""
+    without Dask's statistical profiler and with the event-loop health check every 0.5 s, also a worker restarted
+    after the dying-worker test."""
     from distributed import Client
 
     from capturability.studies.engine import MALLOC_ENV
@@ -342,12 +343,17 @@ def test_local_workers_keep_their_heap_between_chunks(cluster2: str) -> None:
     def profiling(dask_worker: Any) -> bool:  # Dask's statistical profiler: a periodic callback every 10 ms
         return "profile" in dask_worker.periodic_callbacks
 
+    def tick_ms(dask_worker: Any) -> float:  # the event loop's health check (Dask's default: every 20 ms)
+        return float(dask_worker.periodic_callbacks["tick"].callback_time)
+
     with Client(cluster2, timeout="10s") as c:
         c.wait_for_workers(2, timeout=60)  # a worker killed by an earlier test may still be restarting
         got = c.run(env)
         profiled = c.run(profiling)
+        ticks = c.run(tick_ms)
     assert len(got) == 2 and all(v == MALLOC_ENV for v in got.values()), got
     assert profiled and not any(profiled.values()), profiled
+    assert ticks and all(t == 500.0 for t in ticks.values()), ticks
 
 
 def test_a_study_cluster_starts_without_the_port_8787_warning(tmp_path: Path) -> None:

@@ -465,7 +465,11 @@ def local_cluster(n_workers: int, **kwargs: Any) -> Any:
     The workers do not run Dask's statistical profiler (``distributed.worker.profile.enabled``),
     which samples every thread's stack every 10 ms for the dashboard's profile page: there is no
     dashboard, and the samples took the GIL from the chunk being computed (worker CPU outside the
-    chunks, 10 basin chunks of 10^6 cells: 48 ms with it, 39 ms without, load 3.3).
+    chunks, 10 basin chunks of 10^6 cells: 48 ms with it, 39 ms without, load 3.3). Their event
+    loops, and those of the scheduler and the nannies, check their health every 0.5 s instead of
+    every 20 ms (``distributed.admin.tick.interval``; Dask warns of a loop blocked for longer than
+    ``tick.limit``, 3 s, either way): 50 wake-ups a second fewer per process (worker CPU outside
+    the chunks per 10-chunk run 23 -> 20 ms, this process 40 -> 30 ms, load 2.4).
     """
     import dask
     from distributed import LocalCluster
@@ -475,6 +479,7 @@ def local_cluster(n_workers: int, **kwargs: Any) -> Any:
                             "dashboard_address": None, "silence_logs": logging.ERROR, "scheduler_kwargs": sched, **kwargs}
     env: dict[str, Any] = {f"distributed.nanny.pre-spawn-environ.{k}": v for k, v in MALLOC_ENV.items()}
     env["distributed.worker.profile.enabled"] = False
+    env["distributed.admin.tick.interval"] = "500ms"
     with dask.config.set(env):
         if opts["processes"] and "config" not in opts:
             # the nanny's copy of the configuration, for the worker it starts and those it restarts after a death:
