@@ -228,7 +228,9 @@ def main() -> None:
             models = [m for m in args.models.split(",") if m]
             if models:
                 side_m = max(2, round((args.basin_states / len(models)) ** 0.5))
-                multi = spec_from_dict({"kind": "basin", "name": "bench_basin_models", "chunk_size": args.basin_chunk,
+                cells = side_m * side_m  # chunks of equal size (at most --basin-chunk cells): no small last chunk per model
+                even = -(-cells // -(-cells // args.basin_chunk))
+                multi = spec_from_dict({"kind": "basin", "name": "bench_basin_models", "chunk_size": even,
                                         "model": {"variants": models},
                                         "basin": {"icp_x": {"min": -0.8, "max": 0.8, "num": side_m},
                                                   "icp_y": {"min": -0.8, "max": 0.8, "num": side_m}}})
