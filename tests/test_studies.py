@@ -245,12 +245,9 @@ def cluster2() -> Iterator[str]:
 @pytest.fixture(scope="module")
 def cluster8() -> Iterator[str]:
     """A local cluster of 8 single-threaded workers in this process (threads: cheap), reached over TCP on 127.0.0.1."""
-    import logging
+    from capturability.studies.engine import local_cluster
 
-    from distributed import LocalCluster
-
-    with LocalCluster(n_workers=8, threads_per_worker=1, processes=False, protocol="tcp", host="127.0.0.1",
-                      dashboard_address=None, silence_logs=logging.ERROR) as cluster:
+    with local_cluster(8, processes=False, protocol="tcp") as cluster:
         yield cluster.scheduler_address
 
 
@@ -333,7 +330,9 @@ def test_a_dying_worker_is_retried_and_reported(serial: dict[str, pd.DataFrame],
 
 
 def test_local_workers_keep_their_heap_between_chunks(cluster2: str) -> None:
-    """The study's local workers start with the malloc settings of engine.MALLOC_ENV (not Dask's trim-everything)."""
+    """The study's local workers start with the malloc settings of engine.MALLOC_ENV (not Dask's trim-everything),
+    without Dask's statistical profiler and with the event-loop health check every 0.5 s, also a worker restarted
+    after the dying-worker test."""
     from distributed import Client
 
     from capturability.studies.engine import MALLOC_ENV
@@ -341,10 +340,80 @@ def test_local_workers_keep_their_heap_between_chunks(cluster2: str) -> None:
     def env() -> dict[str, str | None]:
         return {k: os.environ.get(k) for k in MALLOC_ENV}
 
+    def profiling(dask_worker: Any) -> bool:  # Dask's statistical profiler: a periodic callback every 10 ms
+        return "profile" in dask_worker.periodic_callbacks
+
+    def tick_ms(dask_worker: Any) -> float:  # the event loop's health check (Dask's default: every 20 ms)
+        return float(dask_worker.periodic_callbacks["tick"].callback_time)
+
     with Client(cluster2, timeout="10s") as c:
         c.wait_for_workers(2, timeout=60)  # a worker killed by an earlier test may still be restarting
         got = c.run(env)
+        profiled = c.run(profiling)
+        ticks = c.run(tick_ms)
     assert len(got) == 2 and all(v == MALLOC_ENV for v in got.values()), got
+    assert profiled and not any(profiled.values()), profiled
+    assert ticks and all(t == 500.0 for t in ticks.values()), ticks
+
+
+def test_a_study_cluster_starts_without_the_port_8787_warning(tmp_path: Path) -> None:
+    """The local cluster of a study puts the scheduler's HTTP server on a random port of 127.0.0.1: no "Port 8787 is
+    already in use" warning while another process holds 8787 (held here), and nothing listens beyond 127.0.0.1."""
+    import warnings
+
+    from capturability.studies.engine import local_cluster
+
+    hold = socket.socket()
+    try:
+        hold.bind(("127.0.0.1", 8787))
+        hold.listen(1)
+    except OSError:  # already held by another process: the same situation
+        pass
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            rep = studies.run_study(spec_from_dict(MC_SMALL), tmp_path / "w", workers=1)
+            with local_cluster(1, processes=False, protocol="tcp") as cluster:
+                http = cluster.scheduler.http_server
+                assert http.address == "127.0.0.1" and http.port != 8787
+    finally:
+        hold.close()
+    assert rep.workers == 1 and len(rep.computed) == rep.n_chunks
+    ports = [str(w.message) for w in caught if "already in use" in str(w.message)]
+    assert not ports, ports
+
+
+def test_a_cluster_without_workers_fails_the_study_after_the_timeout(tmp_path: Path) -> None:
+    """A scheduler that has no worker: the wait is given up after ``no_worker_timeout`` (the watchdog of
+    engine.drain cancels the chunks), with a clear error, instead of waiting forever."""
+    from capturability.studies.engine import local_cluster
+
+    with local_cluster(0, processes=False, protocol="tcp") as cluster:
+        t0 = time.monotonic()
+        with pytest.raises(studies.StudyFailedError, match="has had no workers for 1 s") as info:
+            studies.run_study(spec_from_dict(MC_SMALL), tmp_path / "n", scheduler=cluster.scheduler_address,
+                              no_worker_timeout=1.0)
+        waited = time.monotonic() - t0
+    assert 1.0 < waited < 15.0, waited  # checks every second: given up 1-3 s after the start
+    assert not info.value.report.computed and not list((tmp_path / "n" / "chunks").glob("chunk-*.parquet"))
+
+
+def test_drain_raises_what_the_worker_check_raised(monkeypatch: pytest.MonkeyPatch) -> None:
+    """engine.drain's watchdog cannot ask the scheduler for its workers (here: it raises, as when the scheduler is
+    gone): the wait ends with that error instead of going on forever, and the pending futures are cancelled."""
+    from distributed import Client
+
+    from capturability.studies.engine import drain, local_cluster
+
+    with local_cluster(0, processes=False, protocol="tcp") as cluster, Client(cluster, set_as_default=False) as client:
+        fut = client.submit(abs, -1, pure=False)  # never runs: no worker
+        monkeypatch.setattr(client, "nthreads", lambda: (_ for _ in ()).throw(OSError("scheduler gone (test)")))
+        seen: list[Any] = []
+        t0 = time.monotonic()
+        with pytest.raises(OSError, match="scheduler gone"):
+            drain(client, [fut], lambda f, r: seen.append(f), check_interval=0.1)
+        assert time.monotonic() - t0 < 10.0
+        assert not seen and fut.cancelled()
 
 
 def test_a_worker_that_cannot_see_the_study_dir_sends_the_file(serial: dict[str, pd.DataFrame], cluster8: str,
@@ -527,7 +596,8 @@ def dask_cluster(tmp_path: Path) -> Iterator[str]:
     addr = f"tcp://127.0.0.1:{port}"
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT / "src"), os.environ.get("PYTHONPATH", "")])}
     logs = [open(tmp_path / n, "w") for n in ("scheduler.log", "worker.log")]  # noqa: SIM115
-    procs = [subprocess.Popen([str(DASK), "scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"],
+    procs = [subprocess.Popen([str(DASK), "scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard",
+                               "--dashboard-address", "127.0.0.1:0"],
                               env=env, stdout=logs[0], stderr=subprocess.STDOUT, start_new_session=True)]
     try:
         deadline = time.monotonic() + 30
