@@ -346,3 +346,27 @@ def test_gui_command_prints_url_and_serves_locally() -> None:
     bad = subprocess.run([sys.executable, "-m", "capturability.cli", "gui", "--port", "70000", "--no-browser"],
                          capture_output=True, text=True, timeout=60)
     assert bad.returncode == 2 and "--port" in bad.stderr
+
+
+def test_steps_needed_beyond_n_max_on_stones_every_step() -> None:
+    """With every step on a stone, a state capturable only in more than 4 steps reads "5–N", not "not capturable".
+
+    Scene of tests/test_stone_regions_inf.py (hand calculation, eq. 22 unrolled): point stones every
+    0.98 m, ICP 0.571 m ahead; 4 steps on the stones cannot capture, the limit can (part of stone 1).
+    """
+    from shapely.geometry import box
+
+    from capturability.gui.app import _steps_text
+    from capturability.gui.regions_layer import MoreSteps, compute_regions, footholds_geometry
+
+    model = cap.LIPMPointFoot(z0=1.0, l_max=1.0, dt_step=1.0, g=1.0)
+    st = cap.State(com=(0.0, 0.0), com_velocity=(0.571, 0.0))
+    stones = [np.asarray(box(0.98 * k - 0.005, -0.005, 0.98 * k + 0.005, 0.005).exterior.coords[:-1]) for k in range(1, 15)]
+    view = compute_regions(model, st, stones, constrain="all")
+    regs = model.capture_regions(st, n_max=4, footholds=footholds_geometry(stones), constrain="all")
+    assert regs.steps_to_capture is None and regs.margin(math.inf) > 0.0
+    (steps,) = view.steps
+    assert steps == MoreSteps(5, regs.inf_depth) and _steps_text(steps) == f"5–{regs.inf_depth}"
+    # with the next step only constrained the count is the library's (the later steps land anywhere)
+    nxt = compute_regions(model, st, stones, constrain="next")
+    assert nxt.steps == (model.capture_regions(st, n_max=4, footholds=footholds_geometry(stones)).steps_to_capture,)

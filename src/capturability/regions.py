@@ -478,7 +478,8 @@ def capture_regions(model: GaitModel, state: State, n_max: int = 4, *, footholds
         ``"next"`` (default): the footholds constrain the next step only (the later steps land
         anywhere). ``"all"``: every step lands on a stone; ``footholds`` are then convex stones and
         the result is a :class:`~capturability._stone_regions.StoneCaptureRegions` with levels
-        1 … n_max (n_max <= 8), see :mod:`capturability._stone_regions`.
+        1 … n_max (n_max <= 8) and ∞ (certified inner/outer approximations; the ∞ level from plans of
+        up to ``inf_depth`` steps), see :mod:`capturability._stone_regions`.
 
     Returns
     -------

@@ -41,7 +41,7 @@ from panel.io.state import set_curdoc
 from ..errors import CapturabilityError, InvalidParameterError, LungeConstraintError
 from .engine import MAX_JSON_CHARS, MODEL_LABELS, PRESETS, TRAIL_MAX, Explorer, Parameters, flags_of_kind, kind_from_flags, parse_json, short
 from .export import REGION_COLORS, icp_line, render_view
-from .regions_layer import N_VALUES, n_label
+from .regions_layer import N_VALUES, MoreSteps, n_label
 
 __all__ = ["ExplorerApp", "create_app"]
 
@@ -303,6 +303,8 @@ def _finite(x: Any) -> Any:
 
 
 def _steps_text(steps: Any) -> str:
+    if isinstance(steps, MoreSteps):
+        return str(steps)
     if steps is None:
         return "not capturable"
     if steps == math.inf:

@@ -26,6 +26,24 @@ def n_label(n: float) -> str:
     return "∞" if math.isinf(n) else str(int(n))
 
 
+@dataclass(frozen=True)
+class MoreSteps:
+    """Capturable on the stones, in between ``low`` and ``high`` steps (both certified).
+
+    With every step on a stone (``constrain="all"``) the library's count is ``None`` when no inner
+    region up to n_max holds a foothold, while its ∞ level may hold the first footholds of plans of at
+    most :attr:`StoneCaptureRegions.inf_depth` steps (``high``); ``low`` is the first level whose
+    outer region is not empty (no plan with fewer steps exists). The explorer shows "low–high"
+    instead of "not capturable".
+    """
+
+    low: int
+    high: int
+
+    def __str__(self) -> str:
+        return f"{self.low}–{self.high}" if self.high > self.low else str(self.low)
+
+
 @dataclass
 class RegionView:
     """Capture regions ready to draw.
@@ -43,7 +61,8 @@ class RegionView:
         Why the regions could not be computed (empty when they were).
     steps : tuple or None
         With stepping stones, ``(N,)``: the smallest N whose region meets the stones
-        (:attr:`CaptureRegions.steps_to_capture`, ``None`` inside when there is none);
+        (:attr:`CaptureRegions.steps_to_capture`, ``None`` inside when there is none; a
+        :class:`MoreSteps` when only the ∞ level of ``constrain="all"`` holds footholds);
         ``None`` without stones (the model's own count applies).
     """
 
@@ -117,11 +136,20 @@ def compute_regions(model: GaitModel, state: State, footholds: list[np.ndarray] 
     for n in N_VALUES:
         polys: list[list[tuple[list[float], list[float]]]] = []
         lines: list[tuple[list[float], list[float]]] = []
-        if n in regs.n_values:  # constrain="all" has no ∞ level
+        if n in regs.n_values:
             _split(regs[n], polys, lines)
         view.polygons[n] = polys
         view.lines[n] = lines
         view.margins[n] = float(regs.margin(n)) if n in regs.n_values else 0.0
     if footholds:
-        view.steps = (regs.steps_to_capture,)
+        steps = regs.steps_to_capture
+        from .._stone_regions import StoneCaptureRegions
+
+        # constrain="all": the ∞ level holds the first footholds of plans of up to inf_depth steps
+        if (steps is None and isinstance(regs, StoneCaptureRegions) and view.margins.get(math.inf, 0.0) > 0.0
+                and regs.inf_depth > 4):
+            # certified bounds: no plan of fewer steps than the first non-empty outer level, one of at most inf_depth
+            low = next((n for n in range(1, 5) if not regs.outer_geometry(n).is_empty), 5)
+            steps = MoreSteps(low, int(regs.inf_depth))
+        view.steps = (steps,)
     return view
