@@ -21,9 +21,11 @@ FAN_PIECES = 2
 
 
 @njit(cache=True)
-def _fan_angles(a0: float, phi: float, length: float) -> np.ndarray:
-    """Fan of the cone of directions [a0, a0 + phi] (same layout as _geometry.fan_from_angles)."""
-    fan = np.zeros((FAN_PIECES + 3, 2))
+def _fan_angles(fan: np.ndarray, a0: float, phi: float, length: float) -> int:
+    """Fan of the cone of directions [a0, a0 + phi] into ``fan`` (same layout as _geometry.fan_from_angles);
+    returns its number of vertices."""
+    fan[0, 0] = 0.0
+    fan[0, 1] = 0.0
     fan[1, 0] = length * math.cos(a0)
     fan[1, 1] = length * math.sin(a0)
     rmid = length / math.cos(phi / (2 * FAN_PIECES))
@@ -33,30 +35,33 @@ def _fan_angles(a0: float, phi: float, length: float) -> np.ndarray:
         fan[2 + j, 1] = rmid * math.sin(mid)
     fan[FAN_PIECES + 2, 0] = length * math.cos(a0 + phi)
     fan[FAN_PIECES + 2, 1] = length * math.sin(a0 + phi)
-    return fan
+    return FAN_PIECES + 3
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _wedge(cx: float, cy: float, radius: float, foot: np.ndarray, k: float, length: float, mode: int, a_0: float,
-           phi_0: float) -> np.ndarray:
-    """Wedge polygon W (region C = W ⊕ disk(delta)) of one state, world frame.
+           phi_0: float, bufs: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]) -> np.ndarray:
+    """Wedge polygon W (region C = W ⊕ disk(delta)) of one state, world frame: a view of the buffer ``bufs[2]``.
 
     ``mode`` 0: the cone of lines of sight from the foot through the lunge disk about ``(cx, cy)``
     (not 0-step capturable); 1: the cone of directions [a_0, a_0 + phi_0] (a 0-step capturable
     state on the foot's boundary, ``(cx, cy)`` the point on it); 2: the point cone (point foot).
+    ``bufs`` are the scratch buffers of :func:`_scratch` (no allocation per state).
     """
+    a_buf, fan_buf, w_buf, work, ints = bufs
     n = foot.shape[0]
-    a = np.empty((n, 2))
+    a = a_buf[:n]
     for i in range(n):
         a[i, 0] = (1.0 + k) * cx - k * foot[i, 0]
         a[i, 1] = (1.0 + k) * cy - k * foot[i, 1]
     if mode == 1:
-        fan = _fan_angles(a_0, phi_0, length)
+        nf = _fan_angles(fan_buf, a_0, phi_0, length)
     elif mode == 2:
-        fan = np.zeros((2, 2))
+        fan_buf[:2] = 0.0
+        nf = 2
     else:
-        fan = _fan_generic(cx, cy, radius, foot, length)
-    return _sum(a, fan)
+        nf = _fan_generic(fan_buf, cx, cy, radius, foot, length)
+    return _sum(a, fan_buf[:nf], work, ints, w_buf)
 
 
 @njit(cache=True)
@@ -74,8 +79,9 @@ def _sight(x: float, y: float, fx: float, fy: float, rx: float, ry: float, radiu
 
 
 @njit(cache=True)
-def _fan_generic(x: float, y: float, radius: float, foot: np.ndarray, length: float) -> np.ndarray:
-    """Fan of the cone of lines of sight (same layout as _geometry.cone_fan)."""
+def _fan_generic(fan: np.ndarray, x: float, y: float, radius: float, foot: np.ndarray, length: float) -> int:
+    """Fan of the cone of lines of sight into ``fan`` (same layout as _geometry.cone_fan); returns its
+    number of vertices."""
     n = foot.shape[0]
     # cone of lines of sight
     mx = 0.0
@@ -139,13 +145,14 @@ def _fan_generic(x: float, y: float, radius: float, foot: np.ndarray, length: fl
             lo = min(lo, rel)
             hi = max(hi, rel)
     base = math.atan2(ry, rx)
+    fan[0, 0] = 0.0
+    fan[0, 1] = 0.0
     if n == 1 and not radius > 0:
-        fan = np.zeros((2, 2))
         fan[1, 0] = length * math.cos(base)
         fan[1, 1] = length * math.sin(base)
+        return 2
     else:
         phi = hi - lo
-        fan = np.zeros((FAN_PIECES + 3, 2))
         a0 = base + lo
         a1 = base + hi
         fan[1, 0] = length * math.cos(a0)
@@ -157,7 +164,7 @@ def _fan_generic(x: float, y: float, radius: float, foot: np.ndarray, length: fl
             fan[2 + j, 1] = rmid * math.sin(mid)
         fan[FAN_PIECES + 2, 0] = length * math.cos(a1)
         fan[FAN_PIECES + 2, 1] = length * math.sin(a1)
-    return fan
+        return FAN_PIECES + 3
 
 
 @njit(cache=True)
@@ -202,36 +209,33 @@ def _edges(a: np.ndarray, ex: np.ndarray, ey: np.ndarray, ang: np.ndarray, tail:
     return cnt, start
 
 
-@njit(cache=True)
-def _sum(a: np.ndarray, fan: np.ndarray) -> np.ndarray:
-    """Minkowski sum of the convex CCW polygon a (or a point) and the fan (or a segment).
+@njit(cache=True, inline="always")
+def _sum(a: np.ndarray, fan: np.ndarray, work: np.ndarray, ints: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """Minkowski sum of the convex CCW polygon a (or a point) and the fan (or a segment): a view of ``out``.
 
     Edges are merged by angle (the classic O(n + m) construction, as _geometry.minkowski_sum);
     both edge sequences are already cyclically sorted, so no sort is needed. Zero-length edges
-    add nothing and are left out; a polygon whose edges all vanish is a point.
+    add nothing and are left out; a polygon whose edges all vanish is a point. ``work`` (>= 3 rows
+    of n + m), ``ints`` (>= n + m) and ``out`` (>= n + m rows) are scratch buffers.
     """
     n = a.shape[0]
     m = fan.shape[0]
-    work = np.empty((3, n + m))  # edge vectors and pseudo-angles (one allocation)
-    ex = work[0]
+    ex = work[0]  # edge vectors and pseudo-angles
     ey = work[1]
     ang = work[2]
-    tail = np.empty(n + m, dtype=np.int64)
+    tail = ints
     na, sa = _edges(a, ex, ey, ang, tail, 0)
     if na == 0:  # a point
-        out = fan.copy()
         for i in range(m):
-            out[i, 0] += a[0, 0]
-            out[i, 1] += a[0, 1]
-        return out
+            out[i, 0] = fan[i, 0] + a[0, 0]
+            out[i, 1] = fan[i, 1] + a[0, 1]
+        return out[:m]
     nf, sf = _edges(fan, ex, ey, ang, tail, na)
     if nf == 0:
-        out = a.copy()
         for i in range(n):
-            out[i, 0] += fan[0, 0]
-            out[i, 1] += fan[0, 1]
-        return out
-    out = np.empty((na + nf, 2))
+            out[i, 0] = a[i, 0] + fan[0, 0]
+            out[i, 1] = a[i, 1] + fan[0, 1]
+        return out[:n]
     ia = tail[sa]
     iq = tail[na + sf]
     px = a[ia, 0] + fan[iq, 0]
@@ -251,7 +255,7 @@ def _sum(a: np.ndarray, fan: np.ndarray) -> np.ndarray:
         py += ey[e]
         out[s + 1, 0] = px
         out[s + 1, 1] = py
-    return out
+    return out[:na + nf]
 
 
 @njit(cache=True)
@@ -291,11 +295,14 @@ def _inside_rounded(x: float, y: float, p: np.ndarray, valid: np.ndarray, any_va
 
 
 @njit(cache=True)
-def _record(cross_ang: np.ndarray, cross_kind: np.ndarray, nc: int, x: float, y: float, R: float, tol: float, kind: int) -> int:
-    """Append (x, y) as a crossing of the step circle (kind +1 entry, -1 exit) if it lies on it."""
+def _record(cross: np.ndarray, cross_kind: np.ndarray, nc: int, x: float, y: float, R: float, tol: float, kind: int) -> int:
+    """Append (x, y) as a crossing of the step circle (kind +1 entry, -1 exit) if it lies on it: its
+    pseudo-angle (:func:`_pseudo_angle`, for the order along the circle) and the point, rows 0-2 of ``cross``."""
     r2 = x * x + y * y
     if (R - tol) * (R - tol) <= r2 <= (R + tol) * (R + tol):
-        cross_ang[nc] = math.atan2(y, x) % TWO_PI
+        cross[0, nc] = _pseudo_angle(x, y)
+        cross[1, nc] = x
+        cross[2, nc] = y
         cross_kind[nc] = kind
         return nc + 1
     return nc
@@ -381,31 +388,71 @@ def _clip_edge(p: np.ndarray, j: int, jn: int, rho: float, nx: float, ny: float,
     return True, s0x + lo * dx, s0y + lo * dy, s0x + hi * dx, s0y + hi * dy
 
 
+AREA_ROWS = 10  # per-piece rows of the scratch buffer of _areas
+#: angle (rad) between two crossings of the step circle below which they are taken as one place (a
+#: tangency or a junction of two pieces on the circle): the side of the circle is then tested directly
+ISOLATED = 1e-9
+#: cosine of the turn of the normals (60 degrees) beyond which a run of vertex arcs is closed (_areas)
+RUN_COS = 0.5
+#: |argument| (rad) of the crossings' product below which the circle's term is summed angle by angle (_areas)
+BRANCH_TOL = 1e-6
+
+
 @njit(cache=True)
-def _areas(p: np.ndarray, rhos: np.ndarray, R: float) -> np.ndarray:
-    """Exact areas of (P ⊕ disk(rho)) ∩ disk(0, R) for each rho (P relative to the circle centre).
+def _gap_point(t: float) -> tuple[float, float]:
+    """Unit vector of pseudo-angle ``t`` (the inverse of :func:`_pseudo_angle`, ``t`` taken mod 4)."""
+    t = t % 4.0
+    qd = min(int(t), 3)
+    f = t - qd
+    if qd == 0:
+        x, y = 1.0 - f, f
+    elif qd == 1:
+        x, y = -f, 1.0 - f
+    elif qd == 2:
+        x, y = f - 1.0, -f
+    else:
+        x, y = f, f - 1.0
+    n = math.sqrt(x * x + y * y)
+    return x / n, y / n
+
+
+@njit(cache=True)
+def _areas(p: np.ndarray, rhos: np.ndarray, R: float,
+           bufs: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray], out: np.ndarray) -> None:
+    """Exact areas of (P ⊕ disk(rho)) ∩ disk(0, R) for each rho into ``out`` (P relative to the circle centre).
 
     The Green terms of :func:`capturability._arcgeom.area`. What depends only on P is computed
     once; an offset edge or vertex arc that lies inside the circle (clear of it by twice the
     crossing tolerance) contributes its closed form, :math:`\\tfrac12(\\mathbf p_j\\times\\mathbf p_{j+1}
     + \\rho\\,|e_j|)` and :math:`\\tfrac12(\\rho^2\\Delta\\phi_j + \\rho\\,\\mathbf p_j\\times(\\mathbf n_j - \\mathbf n_{j-1}))`,
     with no square root or angle; only the pieces near the circle are clipped as in the reference.
+
+    The pieces are sorted once for all levels (the rho of the levels between their least and
+    largest): a piece inside the circle at every level (an edge: both offset ends inside at the
+    least and the largest rho, since the squared distance of an offset end is convex in rho; an
+    arc: its farthest point inside at the largest rho) goes into sums, so that its closed form at
+    each level is a polynomial in rho; a piece outside at every level (an edge whose offset line
+    misses the circle at every rho; an arc whose disk misses it at the largest rho) is dropped; only
+    the others are visited per level, as before. ``bufs`` are the scratch buffers of :func:`_scratch`.
     """
     m = p.shape[0]
-    work = np.empty((11, m))  # the per-piece quantities below (one allocation)
-    elen = work[0]
-    nx = work[1]
-    ny = work[2]
-    h = work[3]  # n_j . p_j: signed distance of the edge line from the centre
-    d2 = work[4]
-    dist = work[5]
-    segc = work[6]
-    span = work[7]
-    psi = work[8]
-    phi0 = work[9]
-    flags = np.empty((2, m), dtype=np.bool_)
-    valid = flags[0]
-    arc_valid = flags[1]
+    work, flags, ints, cross, _ = bufs
+    elen = work[0, :m]
+    nx = work[1, :m]
+    ny = work[2, :m]
+    h = work[3, :m]  # n_j . p_j: signed distance of the edge line from the centre
+    d2 = work[4, :m]
+    dist = work[5, :m]
+    segc = work[6, :m]
+    span = work[7, :m]
+    psi = work[8, :m]
+    phi0 = work[9, :m]
+    valid = flags[0, :m]
+    arc_valid = flags[1, :m]
+    prv = ints[:m]
+    cross_kind = ints[m:7 * m + 2]
+    e_mix = ints[7 * m + 2:8 * m + 2]  # the edges and arcs visited per level
+    a_mix = ints[8 * m + 2:9 * m + 2]
     any_valid, last, area2 = _edge_frame(p, R, elen, nx, ny, valid)
     for j in range(m):
         jn = (j + 1) % m
@@ -414,13 +461,9 @@ def _areas(p: np.ndarray, rhos: np.ndarray, R: float) -> np.ndarray:
         d2[j] = p[j, 0] * p[j, 0] + p[j, 1] * p[j, 1]
         dist[j] = math.sqrt(d2[j])
     # vertex arcs: from the normal of the previous valid edge to that of edge j (span in [0, pi])
-    ints = np.empty(7 * m + 2, dtype=np.int64)
-    prv = ints[:m]
-    cross_kind = ints[m:]
     prev = last
     for j in range(m):
         prv[j] = prev if prev >= 0 else 0
-        span[j] = -1.0  # computed on first use (-1: not yet)
         psi[j] = 1e300  # angle of p_j and of the previous normal, on first use
         arc_valid[j] = valid[j]
         if valid[j]:
@@ -428,52 +471,121 @@ def _areas(p: np.ndarray, rhos: np.ndarray, R: float) -> np.ndarray:
     point_only = not any_valid
     if point_only:
         arc_valid[0] = True
-        span[0] = TWO_PI
     L = rhos.shape[0]
-    out = np.empty(L)
     tol = 1e-9 * R
     r_in = R - 2.0 * tol
     r_in2 = r_in * r_in
     r_out2 = (R + 2.0 * tol) * (R + 2.0 * tol)
-    cross_ang = np.empty(6 * m + 2)
+    r_far = R + 2.0 * tol
+    rlo = rhos[0]
+    rhi = rhos[0]
+    for lev in range(1, L):
+        rlo = min(rlo, rhos[lev])
+        rhi = max(rhi, rhos[lev])
+    # edges: inside at every level (sums), outside at every level (dropped), or visited per level
+    seg_in = 0.0  # sum of p_j x p_j+1 / 2 over the edges inside at every level
+    len_in = 0.0  # ... and of their lengths
+    n_in = 0
+    ne = 0
+    qlo = rlo * rlo
+    qhi = rhi * rhi
+    for j in range(m):
+        if not valid[j]:
+            continue
+        jn = (j + 1) % m
+        ql = 2.0 * rlo * h[j] + qlo
+        qh = 2.0 * rhi * h[j] + qhi
+        if d2[j] + ql < r_in2 and d2[jn] + ql < r_in2 and d2[j] + qh < r_in2 and d2[jn] + qh < r_in2:
+            seg_in += segc[j]
+            len_in += elen[j]
+            n_in += 1
+            continue
+        if h[j] + rlo > r_far or h[j] + rhi < -r_far:  # the offset line misses the circle at every level
+            continue
+        e_mix[ne] = j
+        ne += 1
+    # vertex arcs (none when rho = 0 at a level: that level skips them, as a point they add nothing)
+    span_in = 0.0  # sum of the spans of the arcs inside at every level
+    cross_in = 0.0  # ... and of p_j x (n_j - n_prev)
+    na = 0
+    # a run of consecutive inner arcs, each turning by less than 90 degrees: its spans are summed as the
+    # one angle from its first normal (ux, uy) to its last (that of edge `run_end`), one atan2 per run
+    run_end = -1
+    ux = 0.0
+    uy = 0.0
+    if rhi > 0:
+        for j in range(m):
+            if not arc_valid[j]:
+                continue
+            dj = dist[j]
+            if dj - rhi > R:  # the arc's disk misses the circle's at every level (kappa < -1)
+                continue
+            pj = prv[j]
+            if not point_only and dj + rhi < r_in:  # the whole arc inside at every level
+                c = nx[pj] * ny[j] - ny[pj] * nx[j]
+                dt = nx[pj] * nx[j] + ny[pj] * ny[j]
+                cross_in += p[j, 0] * (ny[j] - ny[pj]) - p[j, 1] * (nx[j] - nx[pj])
+                n_in += 1
+                if c >= 0.0 and dt > 0.0:
+                    if run_end >= 0 and (run_end != pj or ux * nx[run_end] + uy * ny[run_end] < RUN_COS):
+                        span_in += math.atan2(ux * ny[run_end] - uy * nx[run_end], ux * nx[run_end] + uy * ny[run_end])
+                        run_end = -1
+                    if run_end < 0:
+                        ux = nx[pj]
+                        uy = ny[pj]
+                    run_end = j
+                    continue
+                sp = math.atan2(c, dt)
+                if sp < -1e-12:
+                    sp += TWO_PI
+                span_in += min(max(sp, 0.0), math.pi)
+                continue
+            if point_only:
+                span[j] = TWO_PI
+            else:
+                c = nx[pj] * ny[j] - ny[pj] * nx[j]
+                sp = math.atan2(c, nx[pj] * nx[j] + ny[pj] * ny[j])
+                if sp < -1e-12:
+                    sp += TWO_PI
+                span[j] = min(max(sp, 0.0), math.pi)
+            if not span[j] > 0:
+                continue
+            a_mix[na] = j
+            na += 1
+        if run_end >= 0:
+            span_in += math.atan2(ux * ny[run_end] - uy * nx[run_end], ux * nx[run_end] + uy * ny[run_end])
     for lev in range(L):
         rho = rhos[lev]
-        total = 0.0
-        nc = 0
         rr = rho * rho
+        total = seg_in + 0.5 * rho * len_in
+        inner_any = n_in > 0  # a piece of the boundary of P ⊕ disk(rho) lies inside the circle
+        if rho > 0:
+            total += 0.5 * rr * span_in + 0.5 * rho * cross_in
+        nc = 0
         # offset edges
-        for j in range(m):
-            if not valid[j]:
-                continue
+        for t in range(ne):
+            j = e_mix[t]
             jn = (j + 1) % m
             q = 2.0 * rho * h[j] + rr
             if d2[j] + q < r_in2 and d2[jn] + q < r_in2:  # inside the circle: the closed form
                 total += segc[j] + 0.5 * rho * elen[j]
+                inner_any = True
                 continue
             hit, ax, ay, bx, by = _clip_edge(p, j, jn, rho, nx[j], ny[j], elen[j], R)
             if not hit:
                 continue
             total += 0.5 * (ax * by - ay * bx)
-            nc = _record(cross_ang, cross_kind, nc, ax, ay, R, tol, 1)
-            nc = _record(cross_ang, cross_kind, nc, bx, by, R, tol, -1)
+            nc = _record(cross, cross_kind, nc, ax, ay, R, tol, 1)
+            nc = _record(cross, cross_kind, nc, bx, by, R, tol, -1)
         # vertex arcs
         if rho > 0:
-            for j in range(m):
-                if not arc_valid[j]:
-                    continue
+            for t in range(na):
+                j = a_mix[t]
                 dj = dist[j]
                 if dj - rho > R:  # the arc's disk misses the circle's: nothing (kappa < -1)
                     continue
                 pj = prv[j]
-                if span[j] < 0.0:
-                    c = nx[pj] * ny[j] - ny[pj] * nx[j]
-                    sp = math.atan2(c, nx[pj] * nx[j] + ny[pj] * ny[j])
-                    if sp < -1e-12:
-                        sp += TWO_PI
-                    span[j] = min(max(sp, 0.0), math.pi)
                 sp = span[j]
-                if not sp > 0:
-                    continue
                 ox = p[j, 0]
                 oy = p[j, 1]
                 if not point_only:
@@ -492,6 +604,7 @@ def _areas(p: np.ndarray, rhos: np.ndarray, R: float) -> np.ndarray:
                             continue  # outside the circle: nothing
                     if inner:  # the whole arc: its closed form
                         total += 0.5 * rr * sp + 0.5 * rho * (ox * (ny[j] - ny[pj]) - oy * (nx[j] - nx[pj]))
+                        inner_any = True
                         continue
                 kappa = _kappa(dj, rho, R)
                 if kappa < -1.0:
@@ -511,61 +624,119 @@ def _areas(p: np.ndarray, rhos: np.ndarray, R: float) -> np.ndarray:
                     pbx = ox + rho * math.cos(ah)
                     pby = oy + rho * math.sin(ah)
                     total += 0.5 * (rr * (ah - al) + ox * (pby - pay) - oy * (pbx - pax))
-                    nc = _record(cross_ang, cross_kind, nc, pax, pay, R, tol, 1)
-                    nc = _record(cross_ang, cross_kind, nc, pbx, pby, R, tol, -1)
-        # arcs of the step circle: reference direction in the widest gap between crossings
-        ref = 0.0
+                    nc = _record(cross, cross_kind, nc, pax, pay, R, tol, 1)
+                    nc = _record(cross, cross_kind, nc, pbx, pby, R, tol, -1)
+        # arcs of the step circle inside the region, by the crossings in their order along the circle
         if nc > 0:
-            for i in range(1, nc):  # insertion sort of the few crossing angles (kinds carried along)
-                va = cross_ang[i]
+            for i in range(1, nc):  # insertion sort of the few crossings by pseudo-angle (points, kinds carried along)
+                va = cross[0, i]
+                vx = cross[1, i]
+                vy = cross[2, i]
                 vk = cross_kind[i]
                 t = i - 1
-                while t >= 0 and cross_ang[t] > va:
-                    cross_ang[t + 1] = cross_ang[t]
+                while t >= 0 and cross[0, t] > va:
+                    cross[0, t + 1] = cross[0, t]
+                    cross[1, t + 1] = cross[1, t]
+                    cross[2, t + 1] = cross[2, t]
                     cross_kind[t + 1] = cross_kind[t]
                     t -= 1
-                cross_ang[t + 1] = va
+                cross[0, t + 1] = va
+                cross[1, t + 1] = vx
+                cross[2, t + 1] = vy
                 cross_kind[t + 1] = vk
-            best = cross_ang[0] + TWO_PI - cross_ang[nc - 1]
-            ref = cross_ang[nc - 1] + 0.5 * best
+            best = cross[0, 0] + 4.0 - cross[0, nc - 1]
+            ib = nc - 1  # the crossing that starts the widest gap
             for i in range(nc - 1):
-                g = cross_ang[i + 1] - cross_ang[i]
+                g = cross[0, i + 1] - cross[0, i]
                 if g > best:
                     best = g
-                    ref = cross_ang[i] + 0.5 * g
-            ref = ref % TWO_PI
-        inside = _inside_rounded(R * math.cos(ref), R * math.sin(ref), p, valid, any_valid, area2, rho)
-        circ = math.pi * R * R if inside else 0.0
-        for i in range(nc):
-            rel = cross_ang[i] - ref
-            if rel < 0:
-                rel += TWO_PI
-            circ += 0.5 * R * R * rel * cross_kind[i]
+                    ib = i
+            before = cross[0, ib] - cross[0, ib - 1] if ib > 0 else cross[0, 0] + 4.0 - cross[0, nc - 1]
+            ref = 1e300  # the angle of a point of the circle in that gap, when needed
+            if nc >= 2 and before > ISOLATED:
+                # the crossing that starts the gap is alone near its angle (no tangency, no junction of two
+                # pieces on the circle): the circle after it is inside the region iff the boundary leaves
+                # the disk there (an exit, kind -1), as the arcs of the step circle in _points
+                inside = cross_kind[ib] == -1
+            else:
+                # the middle of the gap (by pseudo-angle, the order the gap was found in)
+                gx, gy = _gap_point(cross[0, ib] + 0.5 * best)
+                ref = math.atan2(gy, gx)
+                inside = _inside_rounded(R * gx, R * gy, p, valid, any_valid, area2, rho)
+            # S = sum of kind_i * (angle_i - ref) (each in [0, 2 pi)): the circle's Green term is
+            # (pi R^2 if inside) + R^2 S / 2, in [0, pi R^2], so S lies in [-2 pi, 0] (inside) or [0, 2 pi];
+            # S mod 2 pi is the argument of the product of the crossings' unit vectors (conjugated for exits)
+            zr = 1.0
+            zi = 0.0
+            inv = 1.0 / R
+            for i in range(nc):
+                ux = cross[1, i] * inv
+                uy = cross[2, i] * inv * cross_kind[i]
+                zr, zi = zr * ux - zi * uy, zr * uy + zi * ux
+            a = math.atan2(zi, zr)
+            if abs(a) > BRANCH_TOL:
+                if inside and a > 0.0:
+                    a -= TWO_PI
+                elif not inside and a < 0.0:
+                    a += TWO_PI
+            else:  # near the ends of the branches (0 or 2 pi): the crossings' angles one by one
+                if ref == 1e300:
+                    gx, gy = _gap_point(cross[0, ib] + 0.5 * best)
+                    ref = math.atan2(gy, gx)
+                a = 0.0
+                for i in range(nc):
+                    rel = math.atan2(cross[2, i], cross[1, i]) - ref
+                    rel = rel % TWO_PI
+                    a += rel * cross_kind[i]
+            circ = (math.pi * R * R if inside else 0.0) + 0.5 * R * R * a
+        else:
+            # no crossing: the circle is all inside P ⊕ disk(rho) or all outside; a piece of the boundary
+            # inside the circle (clear of it) means outside (the disk is not in the region)
+            inside = not inner_any and _inside_rounded(R, 0.0, p, valid, any_valid, area2, rho)
+            circ = math.pi * R * R if inside else 0.0
         out[lev] = max(total + circ, 0.0)
-    return out
 
 
 @njit(cache=True)
+def _scratch(n: int, L: int) -> tuple[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+                                      tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]]:
+    """Scratch buffers of the margins of states with an n-vertex foot and L levels, allocated once per call
+    (batch or single state): those of the wedge (:func:`_wedge`: region A, the fan, the wedge, the edge
+    work rows, the edge tails) and those of the areas (:func:`_areas`: per-piece rows, flags, indices,
+    crossing angles, the levels' offsets rho)."""
+    m = n + FAN_PIECES + 3  # the most vertices a wedge has
+    wedge_bufs = (np.empty((n, 2)), np.empty((FAN_PIECES + 3, 2)), np.empty((m, 2)), np.empty((3, m)),
+                  np.empty(m, dtype=np.int64))
+    area_bufs = (np.empty((AREA_ROWS, m)), np.empty((2, m), dtype=np.bool_),
+                 np.empty(9 * m + 2, dtype=np.int64), np.empty((3, 6 * m + 2)), np.empty(L))
+    return wedge_bufs, area_bufs
+
+
+@njit(cache=True, inline="always")
 def _one(xi: np.ndarray, radius: float, ankle: np.ndarray, foot: np.ndarray, k: float, l_max: float, z0: float,
-         offsets: np.ndarray, window: float, tol_b: float) -> np.ndarray:
-    plane, w, delta = _prepare(xi, radius, ankle, foot, k, z0, window, tol_b)
+         offsets: np.ndarray, window: float, tol_b: float,
+         bufs: tuple[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+                     tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]], out: np.ndarray) -> None:
+    """Margins (L,) of one state from the kernel inputs into ``out``; ``bufs`` from :func:`_scratch`."""
+    plane, w, delta = _prepare(xi, radius, ankle, foot, k, z0, window, tol_b, bufs[0])
     L = offsets.shape[0]
     if plane:  # region C is the whole plane
-        out = np.empty(L)
         for i in range(L):
             out[i] = math.pi * l_max * l_max
-        return out
-    rhos = np.empty(L)
+        return
+    rhos = bufs[1][4]
     for i in range(L):
         rhos[i] = delta + offsets[i]
-    return _areas(w, rhos, l_max)
+    _areas(w, rhos, l_max, bufs[1], out)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _prepare(xi: np.ndarray, radius: float, ankle: np.ndarray, foot: np.ndarray, k: float, z0: float,
-             window: float, tol_b: float) -> tuple[bool, np.ndarray, float]:
-    """Whether region C is the whole plane; else the wedge W relative to the ankle and the lunge reach delta
-    (region C = W ⊕ disk(delta)), the cases of models.GaitModel._wedge."""
+             window: float, tol_b: float, bufs: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+             ) -> tuple[bool, np.ndarray, float]:
+    """Whether region C is the whole plane; else the wedge W relative to the ankle (a view of the scratch
+    buffer ``bufs[2]``, see :func:`_scratch`) and the lunge reach delta (region C = W ⊕ disk(delta)),
+    the cases of models.GaitModel._wedge."""
     n = foot.shape[0]
     # 0-step capturable: the effective-ICP disk meets the foot (the cases of models.GaitModel._wedge)
     cx = xi[0]
@@ -612,7 +783,7 @@ def _prepare(xi: np.ndarray, radius: float, ankle: np.ndarray, foot: np.ndarray,
     phi_0 = 0.0
     if d <= radius + 1e-12 * z0:
         if d < radius - tol_b or depth > tol_b:  # region C is the whole plane
-            return True, np.zeros((1, 2)), 0.0
+            return True, bufs[2][:1], 0.0
         if radius > 0 and d > 0.5 * radius:  # the lunge disk touches the foot: half-plane beyond the tangent
             if n == 1:
                 px, py = foot[0, 0], foot[0, 1]
@@ -646,13 +817,13 @@ def _prepare(xi: np.ndarray, radius: float, ankle: np.ndarray, foot: np.ndarray,
                 a_0 = math.atan2(-(foot[jn, 1] - foot[jb, 1]), -(foot[jn, 0] - foot[jb, 0]))
                 phi_0 = math.pi
     delta = radius * (1.0 + k)
-    reach = 0.0
+    reach2 = 0.0  # the largest squared distance (one square root: the same number as the largest distance)
     for i in range(n):
         ax = (1.0 + k) * cx - k * foot[i, 0] - ankle[0]
         ay = (1.0 + k) * cy - k * foot[i, 1] - ankle[1]
-        reach = max(reach, math.sqrt(ax * ax + ay * ay))
-    reach += delta
-    w = _wedge(cx, cy, radius, foot, k, window + 2.0 * reach + z0, mode, a_0, phi_0)
+        reach2 = max(reach2, ax * ax + ay * ay)
+    reach = math.sqrt(reach2) + delta
+    w = _wedge(cx, cy, radius, foot, k, window + 2.0 * reach + z0, mode, a_0, phi_0, bufs)
     for i in range(w.shape[0]):
         w[i, 0] -= ankle[0]
         w[i, 1] -= ankle[1]
@@ -701,25 +872,25 @@ def _inputs(cx: float, cy: float, vx: float, vy: float, ax: float, ay: float, ya
     return math.expm1(q[Q_OMEGA] * max(0.0, q[Q_DT] - tss))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _state(cx: float, cy: float, vx: float, vy: float, ax: float, ay: float, yaw: float, tss: float,
            foot_local: np.ndarray, radius: float, rhox: float, rhoy: float, q: np.ndarray, offsets: np.ndarray,
-           xi: np.ndarray, ankle: np.ndarray, feet: np.ndarray, out: np.ndarray) -> bool:
+           xi: np.ndarray, ankle: np.ndarray, feet: np.ndarray,
+           bufs: tuple[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+                       tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]], out: np.ndarray) -> bool:
     """Margins of one state from its fields into ``out`` (L,); returns whether the state is far.
 
     The far screen of :meth:`GaitModel._far_screen` (an ICP beyond the far bound is not capturable:
     zero margins), then the inputs of :func:`_one` as the reference makes them (``GaitModel._effective_icp``,
     ``_foot_world``: the foot rotated by the yaw as ``foot.rotation`` does), in the buffers
-    ``xi``, ``ankle``, ``feet``.
+    ``xi``, ``ankle``, ``feet``; ``bufs`` the scratch buffers of :func:`_scratch`.
     """
     if _far(cx, cy, vx, vy, ax, ay, q):
         for i in range(out.shape[0]):
             out[i] = 0.0
         return True
     k = _inputs(cx, cy, vx, vy, ax, ay, yaw, tss, foot_local, rhox, rhoy, q, xi, ankle, feet)
-    res = _one(xi, radius, ankle, feet, k, q[Q_LMAX], q[Q_Z0], offsets, q[Q_WINDOW], q[Q_TOLB])
-    for i in range(out.shape[0]):
-        out[i] = res[i]
+    _one(xi, radius, ankle, feet, k, q[Q_LMAX], q[Q_Z0], offsets, q[Q_WINDOW], q[Q_TOLB], bufs, out)
     return False
 
 
@@ -730,7 +901,8 @@ def single(cx: float, cy: float, vx: float, vy: float, ax: float, ay: float, yaw
     """Margins (L,) of one state given by its fields, and whether it is far (never capturable)."""
     out = np.empty(offsets.shape[0])
     far = _state(cx, cy, vx, vy, ax, ay, yaw, tss, foot_local, radius, rhox, rhoy, q, offsets,
-                 np.empty(2), np.empty(2), np.empty((foot_local.shape[0], 2)), out)
+                 np.empty(2), np.empty(2), np.empty((foot_local.shape[0], 2)),
+                 _scratch(foot_local.shape[0], offsets.shape[0]), out)
     return out, far
 
 
@@ -748,13 +920,14 @@ def batch(com: np.ndarray, vel: np.ndarray, ankle: np.ndarray, yaw: np.ndarray, 
     xi = np.empty(2)
     ank = np.empty(2)
     feet = np.empty((foot_local.shape[0], 2))
+    bufs = _scratch(foot_local.shape[0], offsets.shape[0])  # once per batch, not per state
     any_far = False
     for b in range(B):
         ic = b * s_com
         iv = b * s_vel
         ia = b * s_ank
         far = _state(com[ic, 0], com[ic, 1], vel[iv, 0], vel[iv, 1], ankle[ia, 0], ankle[ia, 1], yaw[b * s_yaw],
-                     tss[b * s_tss], foot_local, radius, rhox, rhoy, q, offsets, xi, ank, feet, out[b])
+                     tss[b * s_tss], foot_local, radius, rhox, rhoy, q, offsets, xi, ank, feet, bufs, out[b])
         any_far = any_far or far
     return any_far
 
@@ -920,7 +1093,8 @@ def single_points(cx: float, cy: float, vx: float, vy: float, ax: float, ay: flo
     ankle = np.empty(2)
     feet = np.empty((foot_local.shape[0], 2))
     k = _inputs(cx, cy, vx, vy, ax, ay, yaw, tss, foot_local, rhox, rhoy, q, xi, ankle, feet)
-    plane, wedge, delta = _prepare(xi, radius, ankle, feet, k, q[Q_Z0], q[Q_WINDOW], q[Q_TOLB])
+    plane, wedge, delta = _prepare(xi, radius, ankle, feet, k, q[Q_Z0], q[Q_WINDOW], q[Q_TOLB],
+                                   _scratch(foot_local.shape[0], offsets.shape[0])[0])
     if plane:
         return 1, np.zeros((0, 2)), np.zeros(0, dtype=np.int64), np.zeros(0)
     rhos = np.empty(offsets.shape[0])
