@@ -17,6 +17,7 @@ import numpy as np
 from numba import njit
 
 TWO_PI = 2.0 * math.pi
+Bufs = tuple[np.ndarray, ...]  # scratch buffers (see _scratch)
 FAN_PIECES = 2
 
 
@@ -40,7 +41,7 @@ def _fan_angles(fan: np.ndarray, a0: float, phi: float, length: float) -> int:
 
 @njit(cache=True, inline="always")
 def _wedge(cx: float, cy: float, radius: float, foot: np.ndarray, k: float, length: float, mode: int, a_0: float,
-           phi_0: float, bufs: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]) -> np.ndarray:
+           phi_0: float, bufs: Bufs) -> np.ndarray:
     """Wedge polygon W (region C = W ⊕ disk(delta)) of one state, world frame: a view of the buffer ``bufs[2]``.
 
     ``mode`` 0: the cone of lines of sight from the foot through the lunge disk about ``(cx, cy)``
@@ -65,25 +66,17 @@ def _wedge(cx: float, cy: float, radius: float, foot: np.ndarray, k: float, leng
 
 
 @njit(cache=True)
-def _sight(x: float, y: float, fx: float, fy: float, rx: float, ry: float, radius: float, lo: float,
-           hi: float) -> tuple[float, float]:
-    """The range [lo, hi] of angles (relative to the unit direction (rx, ry)) widened by the lines of sight
-    from the foot point (fx, fy) to the disk of ``radius`` about (x, y)."""
-    wx = x - fx
-    wy = y - fy
-    rel = math.atan2(rx * wy - ry * wx, rx * wx + ry * wy)
-    wn = math.sqrt(wx * wx + wy * wy)
-    q = radius / wn if wn > 0 else 1.0
-    half = math.asin(min(max(q, 0.0), 1.0))
-    return min(lo, rel - half), max(hi, rel + half)
-
-
-@njit(cache=True)
 def _fan_generic(fan: np.ndarray, x: float, y: float, radius: float, foot: np.ndarray, length: float) -> int:
     """Fan of the cone of lines of sight into ``fan`` (same layout as _geometry.cone_fan); returns its
-    number of vertices."""
+    number of vertices.
+
+    The extreme lines of sight from the foot's vertices through the lunge disk about (x, y) (the
+    tangents to it; with no disk, the directions to (x, y)) are found by cross products (the cone is
+    narrower than pi: the disk misses the foot). The fan's directions are then those unit vectors,
+    their bisector and the quarter directions (square roots only); a cone wider than about 150 degrees
+    takes the angles and their cosines and sines instead.
+    """
     n = foot.shape[0]
-    # cone of lines of sight
     mx = 0.0
     my = 0.0
     for i in range(n):
@@ -95,13 +88,16 @@ def _fan_generic(fan: np.ndarray, x: float, y: float, radius: float, foot: np.nd
     if rn > 0:
         rx /= rn
         ry /= rn
-    lo = 1e300
-    hi = -1e300
-    if radius > 0 and n > 1:
-        # the extreme tangent lines from the foot's vertices to the lunge disk, found by cross products
-        # of their directions (a cone narrower than pi: the disk misses the foot), then the angles of those two
-        ilo = 0
-        ihi = 0
+    fan[0, 0] = 0.0
+    fan[0, 1] = 0.0
+    if n == 1 and not radius > 0:
+        if not rn > 0:
+            rx = 1.0
+        fan[1, 0] = length * rx
+        fan[1, 1] = length * ry
+        return 2
+    if radius > 0:
+        # the tangents from the vertices to the lunge disk: w turned by -half (l) and by +half (u)
         tlx = tly = thx = thy = 0.0
         for i in range(n):
             wx = x - foot[i, 0]
@@ -109,26 +105,17 @@ def _fan_generic(fan: np.ndarray, x: float, y: float, radius: float, foot: np.nd
             w2 = wx * wx + wy * wy
             sn = radius / math.sqrt(w2)
             cs = math.sqrt(max(1.0 - sn * sn, 0.0))
-            lx = cs * wx + sn * wy  # w turned by -half
+            lx = cs * wx + sn * wy
             ly = -sn * wx + cs * wy
-            ux = cs * wx - sn * wy  # ... and by +half
+            ux = cs * wx - sn * wy
             uy = sn * wx + cs * wy
             if i == 0 or tlx * ly - tly * lx < 0:
-                ilo = i
                 tlx = lx
                 tly = ly
             if i == 0 or thx * uy - thy * ux > 0:
-                ihi = i
                 thx = ux
                 thy = uy
-        for i in (ilo, ihi):
-            lo, hi = _sight(x, y, foot[i, 0], foot[i, 1], rx, ry, radius, lo, hi)
-    elif radius > 0 or n == 1:
-        for i in range(n):
-            lo, hi = _sight(x, y, foot[i, 0], foot[i, 1], rx, ry, radius, lo, hi)
     else:
-        # no lunge disk: the extreme lines of sight by cross products (xi is outside the foot, so all
-        # directions xi - f lie in a cone narrower than pi), then the angles of those two only
         ilo = 0
         ihi = 0
         for i in range(1, n):
@@ -138,33 +125,62 @@ def _fan_generic(fan: np.ndarray, x: float, y: float, radius: float, foot: np.nd
                 ilo = i
             if (x - foot[ihi, 0]) * wy - (y - foot[ihi, 1]) * wx > 0:
                 ihi = i
-        for i in (ilo, ihi):
-            wx = x - foot[i, 0]
-            wy = y - foot[i, 1]
-            rel = math.atan2(rx * wy - ry * wx, rx * wx + ry * wy)
-            lo = min(lo, rel)
-            hi = max(hi, rel)
-    base = math.atan2(ry, rx)
-    fan[0, 0] = 0.0
-    fan[0, 1] = 0.0
-    if n == 1 and not radius > 0:
-        fan[1, 0] = length * math.cos(base)
-        fan[1, 1] = length * math.sin(base)
-        return 2
-    else:
-        phi = hi - lo
-        a0 = base + lo
-        a1 = base + hi
-        fan[1, 0] = length * math.cos(a0)
-        fan[1, 1] = length * math.sin(a0)
-        rmid = length / math.cos(phi / (2 * FAN_PIECES))
-        for j in range(FAN_PIECES):
-            mid = base + lo + (j + 0.5) * phi / FAN_PIECES
-            fan[2 + j, 0] = rmid * math.cos(mid)
-            fan[2 + j, 1] = rmid * math.sin(mid)
-        fan[FAN_PIECES + 2, 0] = length * math.cos(a1)
-        fan[FAN_PIECES + 2, 1] = length * math.sin(a1)
+        tlx = x - foot[ilo, 0]
+        tly = y - foot[ilo, 1]
+        thx = x - foot[ihi, 0]
+        thy = y - foot[ihi, 1]
+    nl = math.sqrt(tlx * tlx + tly * tly)
+    nh = math.sqrt(thx * thx + thy * thy)
+    tlx /= nl
+    tly /= nl
+    thx /= nh
+    thy /= nh
+    sx = tlx + thx
+    sy = tly + thy
+    s2 = sx * sx + sy * sy
+    if FAN_PIECES == 2 and tlx * thy - tly * thx >= 0.0 and s2 > 0.25:
+        sn_ = math.sqrt(s2)
+        mx = sx / sn_  # the bisector, lo + phi / 2
+        my = sy / sn_
+        ax = tlx + mx  # lo + phi / 4
+        ay = tly + my
+        na = math.sqrt(ax * ax + ay * ay)
+        ax /= na
+        ay /= na
+        bx = mx + thx  # lo + 3 phi / 4
+        by = my + thy
+        nb = math.sqrt(bx * bx + by * by)
+        bx /= nb
+        by /= nb
+        rmid = length / (tlx * ax + tly * ay)  # length / cos(phi / 4)
+        fan[1, 0] = length * tlx
+        fan[1, 1] = length * tly
+        fan[2, 0] = rmid * ax
+        fan[2, 1] = rmid * ay
+        fan[3, 0] = rmid * bx
+        fan[3, 1] = rmid * by
+        fan[4, 0] = length * thx
+        fan[4, 1] = length * thy
         return FAN_PIECES + 3
+    # a wide cone: by angles (relative to the direction r, so that lo <= hi)
+    lo = math.atan2(rx * tly - ry * tlx, rx * tlx + ry * tly)
+    hi = math.atan2(rx * thy - ry * thx, rx * thx + ry * thy)
+    if hi < lo:
+        lo, hi = hi, lo
+    base = math.atan2(ry, rx)
+    phi = hi - lo
+    a0 = base + lo
+    a1 = base + hi
+    fan[1, 0] = length * math.cos(a0)
+    fan[1, 1] = length * math.sin(a0)
+    rmid = length / math.cos(phi / (2 * FAN_PIECES))
+    for j in range(FAN_PIECES):
+        mid = base + lo + (j + 0.5) * phi / FAN_PIECES
+        fan[2 + j, 0] = rmid * math.cos(mid)
+        fan[2 + j, 1] = rmid * math.sin(mid)
+    fan[FAN_PIECES + 2, 0] = length * math.cos(a1)
+    fan[FAN_PIECES + 2, 1] = length * math.sin(a1)
+    return FAN_PIECES + 3
 
 
 @njit(cache=True)
@@ -189,7 +205,7 @@ def _edges(a: np.ndarray, ex: np.ndarray, ey: np.ndarray, ang: np.ndarray, tail:
     n = a.shape[0]
     cnt = 0
     for i in range(n):
-        j = (i + 1) % n
+        j = i + 1 if i + 1 < n else 0
         dx = a[j, 0] - a[i, 0]
         dy = a[j, 1] - a[i, 1]
         if dx == 0.0 and dy == 0.0:
@@ -202,7 +218,7 @@ def _edges(a: np.ndarray, ex: np.ndarray, ey: np.ndarray, ang: np.ndarray, tail:
     start = 0
     drop = -1e300
     for t in range(cnt):
-        d = ang[off + (t - 1) % cnt] - ang[off + t]
+        d = ang[off + (t - 1 if t > 0 else cnt - 1)] - ang[off + t]
         if d > drop:
             drop = d
             start = t
@@ -245,11 +261,13 @@ def _sum(a: np.ndarray, fan: np.ndarray, work: np.ndarray, ints: np.ndarray, out
     i = 0
     j = 0
     for s in range(na + nf - 1):
-        if j == nf or (i < na and ang[(sa + i) % na] <= ang[na + (sf + j) % nf]):
-            e = (sa + i) % na
+        ea = sa + i if sa + i < na else sa + i - na  # (sa + i) mod na, no division
+        ef = sf + j if sf + j < nf else sf + j - nf
+        if j == nf or (i < na and ang[ea] <= ang[na + ef]):
+            e = ea
             i += 1
         else:
-            e = na + (sf + j) % nf
+            e = na + ef
             j += 1
         px += ex[e]
         py += ey[e]
@@ -268,7 +286,7 @@ def _inside_rounded(x: float, y: float, p: np.ndarray, valid: np.ndarray, any_va
         inside = True
         for j in range(m):
             if valid[j]:
-                jn = (j + 1) % m
+                jn = j + 1 if j + 1 < m else 0
                 if (p[jn, 0] - p[j, 0]) * (y - p[j, 1]) - (p[jn, 1] - p[j, 1]) * (x - p[j, 0]) < 0:
                     inside = False
                     break
@@ -276,7 +294,7 @@ def _inside_rounded(x: float, y: float, p: np.ndarray, valid: np.ndarray, any_va
             return True
     lim = (rho * (1 + 1e-12)) ** 2 + 1e-30
     for j in range(m):
-        jn = (j + 1) % m
+        jn = j + 1 if j + 1 < m else 0
         ex = p[jn, 0] - p[j, 0]
         ey = p[jn, 1] - p[j, 1]
         rx = x - p[j, 0]
@@ -311,8 +329,9 @@ def _record(cross: np.ndarray, cross_kind: np.ndarray, nc: int, x: float, y: flo
 @njit(cache=True)
 def _edge_frame(p: np.ndarray, R: float, elen: np.ndarray, nx: np.ndarray, ny: np.ndarray,
                 valid: np.ndarray) -> tuple[bool, int, float]:
-    """Length, outer unit normal and validity (not of zero length up to round-off) of every edge of the
-    polygon ``p``; returns whether any edge is valid, the last valid one and twice the signed area."""
+    """Length, outer unit normal and validity (not of zero length up to round-off: relative to the largest
+    of R and the coordinates) of every edge of the polygon ``p``; returns whether any edge is valid, the
+    last valid one and twice the signed area."""
     m = p.shape[0]
     scale = R
     for j in range(m):
@@ -321,7 +340,7 @@ def _edge_frame(p: np.ndarray, R: float, elen: np.ndarray, nx: np.ndarray, ny: n
     any_valid = False
     last = -1
     for j in range(m):
-        jn = (j + 1) % m
+        jn = j + 1 if j + 1 < m else 0
         ex = p[jn, 0] - p[j, 0]
         ey = p[jn, 1] - p[j, 1]
         area2 += p[j, 0] * p[jn, 1] - p[jn, 0] * p[j, 1]
@@ -353,7 +372,12 @@ def _window(kappa: float, psi: float, phi0: float) -> tuple[float, float]:
     if kappa >= 1.0:
         return 0.0, TWO_PI
     gam = math.acos(min(max(kappa, -1.0), 1.0))
-    return (psi + gam - phi0) % TWO_PI, TWO_PI - 2.0 * gam
+    s = psi + gam - phi0  # in [-2 pi, 3 pi]: mod 2 pi by one addition (the value of s % TWO_PI, no fmod call)
+    if s < 0.0:
+        s += TWO_PI
+    elif s >= TWO_PI:
+        s -= TWO_PI  # exact (Sterbenz), as fmod
+    return s, TWO_PI - 2.0 * gam
 
 
 @njit(cache=True)
@@ -388,6 +412,48 @@ def _clip_edge(p: np.ndarray, j: int, jn: int, rho: float, nx: float, ny: float,
     return True, s0x + lo * dx, s0y + lo * dy, s0x + hi * dx, s0y + hi * dy
 
 
+@njit(cache=True)
+def _trim(w: np.ndarray, lim: float, out: np.ndarray) -> tuple[np.ndarray, float]:
+    """The convex CCW polygon ``w`` with the same part in the disk(0, lim): runs of vertices beyond
+    ``lim`` replaced by chords whose outer half-planes miss that disk (greedily, each chord as long as
+    it may be: the chain between two vertices of a convex polygon lies beyond their chord), so that
+    (w ⊕ disk(rho)) ∩ disk(0, R) is unchanged for rho <= lim - R. Returns the polygon (``w`` itself
+    or a view of ``out``) and the largest absolute coordinate of ``w`` (the scale of _edge_frame)."""
+    m = w.shape[0]
+    scale = 0.0
+    lim2 = lim * lim
+    s = -1  # a vertex within the disk
+    n_far = 0
+    for j in range(m):
+        scale = max(scale, abs(w[j, 0]), abs(w[j, 1]))
+        if w[j, 0] * w[j, 0] + w[j, 1] * w[j, 1] > lim2:
+            n_far += 1
+        elif s < 0:
+            s = j
+    if n_far < 2 or s < 0:
+        return w, scale
+    c = 0
+    cur = -1  # the last vertex kept beyond the disk (-1: the last kept is within it)
+    for t in range(m):
+        j = s + t if s + t < m else s + t - m
+        if w[j, 0] * w[j, 0] + w[j, 1] * w[j, 1] <= lim2:
+            cur = -1
+        elif cur >= 0:
+            jn = j + 1 if j + 1 < m else 0  # drop j if the chord cur -> jn leaves the disk on its inner side
+            dx = w[jn, 0] - w[cur, 0]
+            dy = w[jn, 1] - w[cur, 1]
+            h = dy * w[cur, 0] - dx * w[cur, 1]  # |chord| times the signed distance of its line from the centre
+            if h > 0.0 and h * h > lim2 * (dx * dx + dy * dy) * (1.0 + 1e-9):
+                continue
+            cur = j
+        else:
+            cur = j
+        out[c, 0] = w[j, 0]
+        out[c, 1] = w[j, 1]
+        c += 1
+    return out[:c], scale
+
+
 AREA_ROWS = 10  # per-piece rows of the scratch buffer of _areas
 #: angle (rad) between two crossings of the step circle below which they are taken as one place (a
 #: tangency or a junction of two pieces on the circle): the side of the circle is then tested directly
@@ -417,8 +483,7 @@ def _gap_point(t: float) -> tuple[float, float]:
 
 
 @njit(cache=True)
-def _areas(p: np.ndarray, rhos: np.ndarray, R: float,
-           bufs: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray], out: np.ndarray) -> None:
+def _areas(p: np.ndarray, rhos: np.ndarray, R: float, scale: float, bufs: Bufs, out: np.ndarray) -> None:
     """Exact areas of (P ⊕ disk(rho)) ∩ disk(0, R) for each rho into ``out`` (P relative to the circle centre).
 
     The Green terms of :func:`capturability._arcgeom.area`. What depends only on P is computed
@@ -433,10 +498,11 @@ def _areas(p: np.ndarray, rhos: np.ndarray, R: float,
     arc: its farthest point inside at the largest rho) goes into sums, so that its closed form at
     each level is a polynomial in rho; a piece outside at every level (an edge whose offset line
     misses the circle at every rho; an arc whose disk misses it at the largest rho) is dropped; only
-    the others are visited per level, as before. ``bufs`` are the scratch buffers of :func:`_scratch`.
+    the others are visited per level, as before. ``scale`` (>= R, m) is the scale of the validity of
+    the edges (:func:`_edge_frame`). ``bufs`` are the scratch buffers of :func:`_scratch`.
     """
     m = p.shape[0]
-    work, flags, ints, cross, _ = bufs
+    work, flags, ints, cross = bufs[0], bufs[1], bufs[2], bufs[3]
     elen = work[0, :m]
     nx = work[1, :m]
     ny = work[2, :m]
@@ -453,9 +519,9 @@ def _areas(p: np.ndarray, rhos: np.ndarray, R: float,
     cross_kind = ints[m:7 * m + 2]
     e_mix = ints[7 * m + 2:8 * m + 2]  # the edges and arcs visited per level
     a_mix = ints[8 * m + 2:9 * m + 2]
-    any_valid, last, area2 = _edge_frame(p, R, elen, nx, ny, valid)
+    any_valid, last, area2 = _edge_frame(p, scale, elen, nx, ny, valid)
     for j in range(m):
-        jn = (j + 1) % m
+        jn = j + 1 if j + 1 < m else 0
         segc[j] = 0.5 * (p[j, 0] * p[jn, 1] - p[jn, 0] * p[j, 1])
         h[j] = nx[j] * p[j, 0] + ny[j] * p[j, 1]
         d2[j] = p[j, 0] * p[j, 0] + p[j, 1] * p[j, 1]
@@ -492,7 +558,7 @@ def _areas(p: np.ndarray, rhos: np.ndarray, R: float,
     for j in range(m):
         if not valid[j]:
             continue
-        jn = (j + 1) % m
+        jn = j + 1 if j + 1 < m else 0
         ql = 2.0 * rlo * h[j] + qlo
         qh = 2.0 * rhi * h[j] + qhi
         if d2[j] + ql < r_in2 and d2[jn] + ql < r_in2 and d2[j] + qh < r_in2 and d2[jn] + qh < r_in2:
@@ -565,7 +631,7 @@ def _areas(p: np.ndarray, rhos: np.ndarray, R: float,
         # offset edges
         for t in range(ne):
             j = e_mix[t]
-            jn = (j + 1) % m
+            jn = j + 1 if j + 1 < m else 0
             q = 2.0 * rho * h[j] + rr
             if d2[j] + q < r_in2 and d2[jn] + q < r_in2:  # inside the circle: the closed form
                 total += segc[j] + 0.5 * rho * elen[j]
@@ -698,25 +764,23 @@ def _areas(p: np.ndarray, rhos: np.ndarray, R: float,
 
 
 @njit(cache=True)
-def _scratch(n: int, L: int) -> tuple[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray],
-                                      tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]]:
+def _scratch(n: int, L: int) -> tuple[Bufs, Bufs]:
     """Scratch buffers of the margins of states with an n-vertex foot and L levels, allocated once per call
     (batch or single state): those of the wedge (:func:`_wedge`: region A, the fan, the wedge, the edge
     work rows, the edge tails) and those of the areas (:func:`_areas`: per-piece rows, flags, indices,
-    crossing angles, the levels' offsets rho)."""
+    crossings, the levels' offsets rho; the trimmed wedge of :func:`_trim`)."""
     m = n + FAN_PIECES + 3  # the most vertices a wedge has
     wedge_bufs = (np.empty((n, 2)), np.empty((FAN_PIECES + 3, 2)), np.empty((m, 2)), np.empty((3, m)),
                   np.empty(m, dtype=np.int64))
     area_bufs = (np.empty((AREA_ROWS, m)), np.empty((2, m), dtype=np.bool_),
-                 np.empty(9 * m + 2, dtype=np.int64), np.empty((3, 6 * m + 2)), np.empty(L))
+                 np.empty(9 * m + 2, dtype=np.int64), np.empty((3, 6 * m + 2)), np.empty(L), np.empty((m, 2)))
     return wedge_bufs, area_bufs
 
 
 @njit(cache=True, inline="always")
 def _one(xi: np.ndarray, radius: float, ankle: np.ndarray, foot: np.ndarray, k: float, l_max: float, z0: float,
          offsets: np.ndarray, window: float, tol_b: float,
-         bufs: tuple[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray],
-                     tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]], out: np.ndarray) -> None:
+         bufs: tuple[Bufs, Bufs], out: np.ndarray) -> None:
     """Margins (L,) of one state from the kernel inputs into ``out``; ``bufs`` from :func:`_scratch`."""
     plane, w, delta = _prepare(xi, radius, ankle, foot, k, z0, window, tol_b, bufs[0])
     L = offsets.shape[0]
@@ -725,14 +789,17 @@ def _one(xi: np.ndarray, radius: float, ankle: np.ndarray, foot: np.ndarray, k: 
             out[i] = math.pi * l_max * l_max
         return
     rhos = bufs[1][4]
+    rhi = delta + offsets[0]
     for i in range(L):
         rhos[i] = delta + offsets[i]
-    _areas(w, rhos, l_max, bufs[1], out)
+        rhi = max(rhi, rhos[i])
+    pt, scale = _trim(w, l_max + rhi, bufs[1][5])
+    _areas(pt, rhos, l_max, max(l_max, scale), bufs[1], out)
 
 
 @njit(cache=True, inline="always")
 def _prepare(xi: np.ndarray, radius: float, ankle: np.ndarray, foot: np.ndarray, k: float, z0: float,
-             window: float, tol_b: float, bufs: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+             window: float, tol_b: float, bufs: Bufs
              ) -> tuple[bool, np.ndarray, float]:
     """Whether region C is the whole plane; else the wedge W relative to the ankle (a view of the scratch
     buffer ``bufs[2]``, see :func:`_scratch`) and the lunge reach delta (region C = W ⊕ disk(delta)),
@@ -753,7 +820,7 @@ def _prepare(xi: np.ndarray, radius: float, ankle: np.ndarray, foot: np.ndarray,
         d = 1e300
         inside = True
         for j in range(n):
-            jn = (j + 1) % n
+            jn = j + 1 if j + 1 < n else 0
             ex = foot[jn, 0] - foot[j, 0]
             ey = foot[jn, 1] - foot[j, 1]
             rx = xi[0] - foot[j, 0]
@@ -761,7 +828,8 @@ def _prepare(xi: np.ndarray, radius: float, ankle: np.ndarray, foot: np.ndarray,
             if ex * ry - ey * rx < 0:
                 inside = False
             ee = ex * ex + ey * ey
-            t = min(max((rx * ex + ry * ey) / ee, 0.0), 1.0) if ee > 0 else 0.0
+            dot = rx * ex + ry * ey  # t = clip(dot / ee, 0, 1), the division only inside the edge
+            t = 0.0 if not dot > 0.0 else (1.0 if dot >= ee else dot / ee)
             dx = rx - t * ex
             dy = ry - t * ey
             dj = dx * dx + dy * dy  # squared: one square root after the loop
@@ -876,8 +944,7 @@ def _inputs(cx: float, cy: float, vx: float, vy: float, ax: float, ay: float, ya
 def _state(cx: float, cy: float, vx: float, vy: float, ax: float, ay: float, yaw: float, tss: float,
            foot_local: np.ndarray, radius: float, rhox: float, rhoy: float, q: np.ndarray, offsets: np.ndarray,
            xi: np.ndarray, ankle: np.ndarray, feet: np.ndarray,
-           bufs: tuple[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray],
-                       tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]], out: np.ndarray) -> bool:
+           bufs: tuple[Bufs, Bufs], out: np.ndarray) -> bool:
     """Margins of one state from its fields into ``out`` (L,); returns whether the state is far.
 
     The far screen of :meth:`GaitModel._far_screen` (an ICP beyond the far bound is not capturable:
@@ -1014,7 +1081,7 @@ def _points(p: np.ndarray, rhos: np.ndarray, R: float, chord_tol: float) -> tupl
         for j in range(m):
             if not valid[j]:
                 continue
-            jn = (j + 1) % m
+            jn = j + 1 if j + 1 < m else 0
             hit, ax, ay, bx, by = _clip_edge(p, j, jn, rho, nx[j], ny[j], elen[j], R)
             if not hit:
                 continue
