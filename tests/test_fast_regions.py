@@ -251,3 +251,113 @@ def test_arc_samples_by_rotation_equal_direct_evaluation(lo: float, hi: float, r
     want = np.stack([0.3 + r * np.cos(th), -0.2 + r * np.sin(th)], -1)
     assert np.max(np.abs(pts[:c] - want)) <= 1e-12 * max(r, 1.0)
     np.testing.assert_array_equal(pts[c - 1], [0.3 + r * math.cos(hi), -0.2 + r * math.sin(hi)])  # the end exactly
+
+
+# -- edge classes of the batch kernel's shortcuts (the crossings' order and side, the circle's term by one
+# product, the far part of the wedge trimmed, the fan from unit vectors or, for wide cones, by angles) --------
+def _outward(model: cap.GaitModel, rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Points of the foot's boundary (foot frame; vertices and edge points) and their outward unit directions."""
+    foot = model.foot_or_none
+    if foot is None:
+        ang = rng.uniform(-math.pi, math.pi, n)
+        return np.zeros((n, 2)), np.stack([np.cos(ang), np.sin(ang)], -1)
+    v = foot.vertices
+    nxt = np.roll(v, -1, axis=0)
+    e = nxt - v
+    nrm = np.stack([e[:, 1], -e[:, 0]], -1) / np.linalg.norm(e, axis=1, keepdims=True)  # CCW: outward on the right
+    i = rng.integers(0, len(v), n)
+    t = rng.choice([0.0, 0.5, 0.9], n)
+    pts = v[i] + t[:, None] * e[i]
+    out = nrm[i].copy()
+    at_vertex = t == 0.0  # a vertex: between the normals of its two edges
+    mid = nrm[i] + np.roll(nrm, 1, axis=0)[i]
+    out[at_vertex] = mid[at_vertex] / np.linalg.norm(mid[at_vertex], axis=1, keepdims=True)
+    return pts, out
+
+
+def _world(model: cap.GaitModel, local: np.ndarray, ankle: np.ndarray, yaw: np.ndarray) -> np.ndarray:
+    c, s = np.cos(yaw), np.sin(yaw)
+    return ankle + np.stack([c * local[:, 0] - s * local[:, 1], s * local[:, 0] + c * local[:, 1]], -1)
+
+
+def _batch_equals_numpy_and_single(model: cap.GaitModel, s: cap.State, n_max: int = 4, singles: int = 12) -> np.ndarray:
+    got = model.capture_regions(s, n_max=n_max).margins
+    np.testing.assert_allclose(got, numpy_margins(model, model._tame_far_states(s), n_max), rtol=0, atol=_tol(model))
+    for i in np.linspace(0, len(s.com) - 1, singles).astype(int):  # the single-state path: the batch's numbers exactly
+        np.testing.assert_array_equal(model.capture_regions(s[int(i)], n_max=n_max).margins, got[i])
+    return got
+
+
+@pytest.mark.parametrize("model", MODELS, ids=IDS)
+def test_icp_just_outside_the_foot_equals_numpy(model: cap.GaitModel) -> None:
+    """Effective ICPs just outside the foot (gaps from 1e-9 to 0.3 of the foot's size, beyond vertices and
+    edge points): cones of lines of sight close to a half-plane (the fan by angles), narrow ones, lunge disks
+    that just miss or just meet the foot; at rest and with a step pending."""
+    rng = np.random.default_rng(31)
+    n = 160
+    foot = model.foot_or_none
+    size = 1.0 if foot is None else float(np.ptp(foot.vertices, axis=0).max())
+    local, out = _outward(model, rng, n)
+    gap = size * 10.0 ** rng.uniform(-9, math.log10(0.3), n)
+    if model.has_reaction_mass:  # about the lunge radius too: the disk just meets / just misses the foot
+        r = float(model.lunge_offset_max)
+        near = rng.uniform(0, 1, n) < 0.3
+        gap[near] = r * (1.0 + rng.choice([-1e-9, 1e-9, -1e-4, 1e-4], int(near.sum())))
+    ankle = rng.normal(0, 0.3 * model.z0, (n, 2))
+    yaw = rng.uniform(-math.pi, math.pi, n)
+    com = _world(model, local + gap[:, None] * out, ankle, yaw)
+    for lg in ([cap.Lunge.available(), cap.Lunge.used()] if model.has_reaction_mass else [cap.Lunge.available()]):
+        s = cap.State(com=com, com_velocity=np.zeros((n, 2)), ankle=ankle, foot_yaw=yaw,
+                      time_since_step=rng.choice([0.0, 0.5 * model.dt_step, model.dt_step], n), lunge=lg)
+        got = _batch_equals_numpy_and_single(model, s)
+        assert np.all(np.diff(got, axis=1) >= -_tol(model))  # nested regions
+
+
+@pytest.mark.parametrize("model", MODELS, ids=IDS)
+def test_near_the_limits_d_n_equals_numpy(model: cap.GaitModel) -> None:
+    """Point-like ICPs (step allowed, k = 0) at l_max + d_{N-1} from the ankle and 1e-13 to 1e-3 (relative)
+    inside or beyond it, for every level: the region touches the step circle (a tangency: crossings at one
+    angle), just crosses it (a tiny lens: the circle's term near 0) or just misses it."""
+    rng = np.random.default_rng(5)
+    foot = model.foot_or_none
+    rows = []
+    for n in (1, 2, 3, 4, math.inf):
+        dist = model.l_max + model._d_no_lunge(n - 1)
+        for rel in (0.0, 1e-13, -1e-13, 1e-9, -1e-9, 1e-6, -1e-6, 1e-3, -1e-3):
+            yaw = rng.uniform(-math.pi, math.pi)
+            ankle = rng.normal(0, 0.3 * model.z0, 2)
+            if foot is None:
+                u = rng.normal(size=2)
+                u /= np.linalg.norm(u)
+                local = u * dist * (1 + rel)
+            else:  # beyond the farthest vertex along its direction: region A's nearest point is that vertex
+                v = foot.vertices[int(np.argmax(np.linalg.norm(foot.vertices, axis=1)))]
+                u = v / np.linalg.norm(v)
+                local = v + u * (dist * (1 + rel) - float(np.linalg.norm(v)))
+            rows.append((_world(model, local[None, :], ankle[None, :], np.array([yaw]))[0], ankle, yaw))
+    com = np.array([r[0] for r in rows])
+    s = cap.State(com=com, com_velocity=np.zeros_like(com), ankle=np.array([r[1] for r in rows]),
+                  foot_yaw=np.array([r[2] for r in rows]), time_since_step=model.dt_step, lunge=cap.Lunge.used())
+    _batch_equals_numpy_and_single(model, s, singles=len(rows))
+
+
+@pytest.mark.parametrize("model", MODELS, ids=IDS)
+def test_large_and_small_magnitudes_equal_numpy(model: cap.GaitModel) -> None:
+    """Fields from 1e-9 to 1e3 times the model's scale in one batch (broadcast yaw): tiny velocities and offsets
+    (0-step capturable, on the foot's boundary up to round-off), far states (zero margins), and everything between."""
+    rng = np.random.default_rng(17)
+    n = 240
+    z, w = model.z0, model.omega0
+    mag = 10.0 ** rng.uniform(-9, 3, (n, 1))
+    s = cap.State(com=rng.normal(0, 1, (n, 2)) * mag * z, com_velocity=rng.normal(0, 1, (n, 2)) * mag[::-1] * z * w,
+                  ankle=rng.normal(0, 0.2 * z, (n, 2)), foot_yaw=0.3, time_since_step=rng.uniform(0, 1.5 * model.dt_step, n))
+    got = _batch_equals_numpy_and_single(model, s)
+    assert np.all(got >= 0) and np.all(got <= math.pi * model.l_max**2 * (1 + 1e-12))
+
+
+@pytest.mark.parametrize("model", [m for m in MODELS if m.has_foot], ids=[i for m, i in zip(MODELS, IDS, strict=True) if m.has_foot])
+def test_dense_random_batch_equals_numpy(model: cap.GaitModel) -> None:
+    """A larger random batch (the benchmark's scale: every state class in proportion) in one call."""
+    rng = np.random.default_rng(99)
+    lg = cap.Lunge.available() if model.has_reaction_mass else cap.Lunge.used()
+    _batch_equals_numpy_and_single(model, _scaled(model, random_batch(rng, 1500, lg)), singles=20)
