@@ -41,20 +41,18 @@ def _fan_angles(fan: np.ndarray, a0: float, phi: float, length: float) -> int:
 
 @njit(cache=True, inline="always")
 def _wedge(cx: float, cy: float, radius: float, foot: np.ndarray, k: float, length: float, mode: int, a_0: float,
-           phi_0: float, bufs: Bufs) -> np.ndarray:
+           phi_0: float, bufs: Bufs, ox: float = 0.0, oy: float = 0.0) -> np.ndarray:
     """Wedge polygon W (region C = W ⊕ disk(delta)) of one state, world frame: a view of the buffer ``bufs[2]``.
 
     ``mode`` 0: the cone of lines of sight from the foot through the lunge disk about ``(cx, cy)``
     (not 0-step capturable); 1: the cone of directions [a_0, a_0 + phi_0] (a 0-step capturable
     state on the foot's boundary, ``(cx, cy)`` the point on it); 2: the point cone (point foot).
-    ``bufs`` are the scratch buffers of :func:`_scratch` (no allocation per state).
+    ``bufs`` are the scratch buffers of :func:`_scratch` (no allocation per state); the polygon is
+    stored relative to the point (ox, oy).
     """
     a_buf, fan_buf, w_buf, work, ints = bufs
     n = foot.shape[0]
-    a = a_buf[:n]
-    for i in range(n):
-        a[i, 0] = (1.0 + k) * cx - k * foot[i, 0]
-        a[i, 1] = (1.0 + k) * cy - k * foot[i, 1]
+    a = a_buf[:n]  # region A, (1 + k) c - k f, put there by _prepare
     if mode == 1:
         nf = _fan_angles(fan_buf, a_0, phi_0, length)
     elif mode == 2:
@@ -62,7 +60,25 @@ def _wedge(cx: float, cy: float, radius: float, foot: np.ndarray, k: float, leng
         nf = 2
     else:
         nf = _fan_generic(fan_buf, cx, cy, radius, foot, length)
-    return _sum(a, fan_buf[:nf], work, ints, w_buf)
+    return _sum(a, fan_buf[:nf], work, ints, w_buf, ox, oy)
+
+
+@njit(cache=True)
+def _centre_dir(x: float, y: float, foot: np.ndarray) -> tuple[float, float, float]:
+    """Unit direction from the mean of the foot's vertices to (x, y) (zero if they coincide) and the distance."""
+    n = foot.shape[0]
+    mx = 0.0
+    my = 0.0
+    for i in range(n):
+        mx += foot[i, 0]
+        my += foot[i, 1]
+    rx = x - mx / n
+    ry = y - my / n
+    rn = math.sqrt(rx * rx + ry * ry)
+    if rn > 0:
+        rx /= rn
+        ry /= rn
+    return rx, ry, rn
 
 
 @njit(cache=True)
@@ -77,20 +93,10 @@ def _fan_generic(fan: np.ndarray, x: float, y: float, radius: float, foot: np.nd
     takes the angles and their cosines and sines instead.
     """
     n = foot.shape[0]
-    mx = 0.0
-    my = 0.0
-    for i in range(n):
-        mx += foot[i, 0]
-        my += foot[i, 1]
-    rx = x - mx / n
-    ry = y - my / n
-    rn = math.sqrt(rx * rx + ry * ry)
-    if rn > 0:
-        rx /= rn
-        ry /= rn
     fan[0, 0] = 0.0
     fan[0, 1] = 0.0
     if n == 1 and not radius > 0:
+        rx, ry, rn = _centre_dir(x, y, foot)
         if not rn > 0:
             rx = 1.0
         fan[1, 0] = length * rx
@@ -162,7 +168,8 @@ def _fan_generic(fan: np.ndarray, x: float, y: float, radius: float, foot: np.nd
         fan[4, 0] = length * thx
         fan[4, 1] = length * thy
         return FAN_PIECES + 3
-    # a wide cone: by angles (relative to the direction r, so that lo <= hi)
+    # a wide cone: by angles (relative to the direction r from the foot's centre, so that lo <= hi)
+    rx, ry, rn = _centre_dir(x, y, foot)
     lo = math.atan2(rx * tly - ry * tlx, rx * tlx + ry * tly)
     hi = math.atan2(rx * thy - ry * thx, rx * thx + ry * thy)
     if hi < lo:
@@ -226,13 +233,15 @@ def _edges(a: np.ndarray, ex: np.ndarray, ey: np.ndarray, ang: np.ndarray, tail:
 
 
 @njit(cache=True, inline="always")
-def _sum(a: np.ndarray, fan: np.ndarray, work: np.ndarray, ints: np.ndarray, out: np.ndarray) -> np.ndarray:
+def _sum(a: np.ndarray, fan: np.ndarray, work: np.ndarray, ints: np.ndarray, out: np.ndarray, ox: float = 0.0,
+         oy: float = 0.0) -> np.ndarray:
     """Minkowski sum of the convex CCW polygon a (or a point) and the fan (or a segment): a view of ``out``.
 
     Edges are merged by angle (the classic O(n + m) construction, as _geometry.minkowski_sum);
     both edge sequences are already cyclically sorted, so no sort is needed. Zero-length edges
     add nothing and are left out; a polygon whose edges all vanish is a point. ``work`` (>= 3 rows
-    of n + m), ``ints`` (>= n + m) and ``out`` (>= n + m rows) are scratch buffers.
+    of n + m), ``ints`` (>= n + m) and ``out`` (>= n + m rows) are scratch buffers; the sum is stored
+    relative to the point (ox, oy).
     """
     n = a.shape[0]
     m = fan.shape[0]
@@ -243,21 +252,21 @@ def _sum(a: np.ndarray, fan: np.ndarray, work: np.ndarray, ints: np.ndarray, out
     na, sa = _edges(a, ex, ey, ang, tail, 0)
     if na == 0:  # a point
         for i in range(m):
-            out[i, 0] = fan[i, 0] + a[0, 0]
-            out[i, 1] = fan[i, 1] + a[0, 1]
+            out[i, 0] = (fan[i, 0] + a[0, 0]) - ox
+            out[i, 1] = (fan[i, 1] + a[0, 1]) - oy
         return out[:m]
     nf, sf = _edges(fan, ex, ey, ang, tail, na)
     if nf == 0:
         for i in range(n):
-            out[i, 0] = a[i, 0] + fan[0, 0]
-            out[i, 1] = a[i, 1] + fan[0, 1]
+            out[i, 0] = (a[i, 0] + fan[0, 0]) - ox
+            out[i, 1] = (a[i, 1] + fan[0, 1]) - oy
         return out[:n]
     ia = tail[sa]
     iq = tail[na + sf]
     px = a[ia, 0] + fan[iq, 0]
     py = a[ia, 1] + fan[iq, 1]
-    out[0, 0] = px
-    out[0, 1] = py
+    out[0, 0] = px - ox
+    out[0, 1] = py - oy
     i = 0
     j = 0
     for s in range(na + nf - 1):
@@ -271,8 +280,8 @@ def _sum(a: np.ndarray, fan: np.ndarray, work: np.ndarray, ints: np.ndarray, out
             j += 1
         px += ex[e]
         py += ey[e]
-        out[s + 1, 0] = px
-        out[s + 1, 1] = py
+        out[s + 1, 0] = px - ox
+        out[s + 1, 1] = py - oy
     return out[:na + nf]
 
 
@@ -519,21 +528,37 @@ def _areas(p: np.ndarray, rhos: np.ndarray, R: float, scale: float, bufs: Bufs, 
     cross_kind = ints[m:7 * m + 2]
     e_mix = ints[7 * m + 2:8 * m + 2]  # the edges and arcs visited per level
     a_mix = ints[8 * m + 2:9 * m + 2]
-    any_valid, last, area2 = _edge_frame(p, scale, elen, nx, ny, valid)
+    # the edge frame (as _edge_frame, ``scale`` already the largest coordinate) and the per-edge quantities,
+    # the previous valid edge of each vertex (before the first valid edge: the last one, set after the loop)
+    area2 = 0.0
+    any_valid = False
+    last = -1
     for j in range(m):
         jn = j + 1 if j + 1 < m else 0
+        ex = p[jn, 0] - p[j, 0]
+        ey = p[jn, 1] - p[j, 1]
+        area2 += p[j, 0] * p[jn, 1] - p[jn, 0] * p[j, 1]
+        ln = math.sqrt(ex * ex + ey * ey)
+        elen[j] = ln
+        vj = ln > 1e-13 * scale
+        valid[j] = vj
+        sj = ln if vj else 1.0
+        nx[j] = ey / sj
+        ny[j] = -ex / sj
+        prv[j] = last
+        psi[j] = 1e300  # angle of p_j and of the previous normal, on first use
+        arc_valid[j] = vj
+        if vj:
+            any_valid = True
+            last = j
         segc[j] = 0.5 * (p[j, 0] * p[jn, 1] - p[jn, 0] * p[j, 1])
         h[j] = nx[j] * p[j, 0] + ny[j] * p[j, 1]
-        d2[j] = p[j, 0] * p[j, 0] + p[j, 1] * p[j, 1]
-        dist[j] = math.sqrt(d2[j])
+        d2[j] = p[j, 0] * p[j, 0] + p[j, 1] * p[j, 1]  # (the distance |p_j| only for the arcs visited per level)
     # vertex arcs: from the normal of the previous valid edge to that of edge j (span in [0, pi])
-    prev = last
     for j in range(m):
-        prv[j] = prev if prev >= 0 else 0
-        psi[j] = 1e300  # angle of p_j and of the previous normal, on first use
-        arc_valid[j] = valid[j]
-        if valid[j]:
-            prev = j
+        if prv[j] >= 0:
+            break
+        prv[j] = last if last >= 0 else 0
     point_only = not any_valid
     if point_only:
         arc_valid[0] = True
@@ -580,14 +605,15 @@ def _areas(p: np.ndarray, rhos: np.ndarray, R: float, scale: float, bufs: Bufs, 
     ux = 0.0
     uy = 0.0
     if rhi > 0:
+        miss2 = (R + rhi) * (R + rhi)  # |p_j| - rhi > R, squared
+        in2 = (r_in - rhi) * (r_in - rhi) if r_in > rhi else -1.0  # |p_j| + rhi < r_in, squared
         for j in range(m):
             if not arc_valid[j]:
                 continue
-            dj = dist[j]
-            if dj - rhi > R:  # the arc's disk misses the circle's at every level (kappa < -1)
+            if d2[j] > miss2:  # the arc's disk misses the circle's at every level (kappa < -1)
                 continue
             pj = prv[j]
-            if not point_only and dj + rhi < r_in:  # the whole arc inside at every level
+            if not point_only and d2[j] < in2:  # the whole arc inside at every level
                 c = nx[pj] * ny[j] - ny[pj] * nx[j]
                 dt = nx[pj] * nx[j] + ny[pj] * ny[j]
                 cross_in += p[j, 0] * (ny[j] - ny[pj]) - p[j, 1] * (nx[j] - nx[pj])
@@ -616,6 +642,7 @@ def _areas(p: np.ndarray, rhos: np.ndarray, R: float, scale: float, bufs: Bufs, 
                 span[j] = min(max(sp, 0.0), math.pi)
             if not span[j] > 0:
                 continue
+            dist[j] = math.sqrt(d2[j])
             a_mix[na] = j
             na += 1
         if run_end >= 0:
@@ -886,15 +913,15 @@ def _prepare(xi: np.ndarray, radius: float, ankle: np.ndarray, foot: np.ndarray,
                 phi_0 = math.pi
     delta = radius * (1.0 + k)
     reach2 = 0.0  # the largest squared distance (one square root: the same number as the largest distance)
+    a = bufs[0]  # region A for _wedge, in the same pass
     for i in range(n):
-        ax = (1.0 + k) * cx - k * foot[i, 0] - ankle[0]
-        ay = (1.0 + k) * cy - k * foot[i, 1] - ankle[1]
+        a[i, 0] = (1.0 + k) * cx - k * foot[i, 0]
+        a[i, 1] = (1.0 + k) * cy - k * foot[i, 1]
+        ax = a[i, 0] - ankle[0]
+        ay = a[i, 1] - ankle[1]
         reach2 = max(reach2, ax * ax + ay * ay)
     reach = math.sqrt(reach2) + delta
-    w = _wedge(cx, cy, radius, foot, k, window + 2.0 * reach + z0, mode, a_0, phi_0, bufs)
-    for i in range(w.shape[0]):
-        w[i, 0] -= ankle[0]
-        w[i, 1] -= ankle[1]
+    w = _wedge(cx, cy, radius, foot, k, window + 2.0 * reach + z0, mode, a_0, phi_0, bufs, ankle[0], ankle[1])
     return False, w, delta
 
 
