@@ -141,6 +141,63 @@ def rss_mb(pid: int) -> float:
     return float("nan")
 
 
+@contextmanager
+def server_in_thread(check_unused_sessions_ms: int = 100, unused_session_lifetime_ms: int = 200) -> Iterator[Any]:
+    """The explorer's server in this process (a thread with its own IO loop); yields the Bokeh server.
+
+    In this process, a test can count the session objects that are still alive (``gc``, ``tracemalloc``).
+    Short unused-session settings: a closed page's session is destroyed within about a second.
+    """
+    import asyncio
+
+    from capturability.gui import server as gserver
+
+    saved = os.environ.get("BOKEH_RESOURCES")
+    box: dict[str, Any] = {}
+    ready = threading.Event()
+
+    def run() -> None:
+        asyncio.set_event_loop(asyncio.new_event_loop())
+        try:
+            box["server"] = gserver.serve(port=0, open_browser=False, start=False, quiet=True,
+                                          check_unused_sessions_ms=check_unused_sessions_ms,
+                                          unused_session_lifetime_ms=unused_session_lifetime_ms)
+        finally:
+            ready.set()
+        box["server"].io_loop.start()
+
+    thread = threading.Thread(target=run, daemon=True, name="explorer-server")
+    thread.start()
+    assert ready.wait(120) and "server" in box, "the explorer's server did not start"
+    srv = box["server"]
+    try:
+        yield srv
+    finally:
+        srv.io_loop.add_callback(lambda: (srv.stop(), srv.io_loop.stop()))
+        thread.join(10)
+        if saved is None:
+            os.environ.pop("BOKEH_RESOURCES", None)
+        else:
+            os.environ["BOKEH_RESOURCES"] = saved
+
+
+def wait_until(cond: Any, timeout: float = 30.0, step: float = 0.1) -> bool:
+    """Poll ``cond()`` until it is true or ``timeout`` (s) passed; its last value."""
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < timeout:
+        if cond():
+            return True
+        time.sleep(step)
+    return bool(cond())
+
+
+def allocator_of(pid: int) -> str:
+    """The allocator of Python objects in a process: ``PYTHONMALLOC`` from its environment, else ``pymalloc``."""
+    env = Path(f"/proc/{pid}/environ").read_bytes().split(b"\0")
+    found = [e.split(b"=", 1)[1].decode() for e in env if e.startswith(b"PYTHONMALLOC=")]
+    return f"PYTHONMALLOC={found[-1]}" if found else "pymalloc (Python's default)"
+
+
 class LightPage:
     """A page without a browser: a ``bokeh.client`` session of the explorer that receives every message.
 
@@ -183,7 +240,10 @@ class LightPage:
                     if msg.msgtype == "PATCH-DOC":
                         box["session"]._handle_patch(msg)
 
-            conn._loop.run_sync(pump)
+            try:
+                conn._loop.run_sync(pump)
+            finally:  # the page's event loop, its resolver thread and sockets go with it (no loop left per page)
+                conn._loop.close(all_fds=True)
 
         self._thread = threading.Thread(target=run, daemon=True, name="light-page")
         self._thread.start()

@@ -9,10 +9,8 @@ so that a closed session is destroyed within about a second. No browser is neede
 
 from __future__ import annotations
 
-import asyncio
 import gc
 import json
-import os
 import sys
 import threading
 import time
@@ -39,30 +37,8 @@ QUERY = {"preset": "anthropomorphic", "model": "reaction_mass"}
 
 @pytest.fixture(scope="module")
 def server() -> Iterator[Any]:
-    saved = os.environ.get("BOKEH_RESOURCES")
-    box: dict[str, Any] = {}
-    ready = threading.Event()
-
-    def run() -> None:
-        asyncio.set_event_loop(asyncio.new_event_loop())
-        try:
-            box["server"] = gserver.serve(port=0, open_browser=False, start=False, quiet=True,
-                                          check_unused_sessions_ms=100, unused_session_lifetime_ms=200)
-        finally:
-            ready.set()
-        box["server"].io_loop.start()
-
-    thread = threading.Thread(target=run, daemon=True, name="explorer-server")
-    thread.start()
-    assert ready.wait(120) and "server" in box, "the explorer's server did not start"
-    srv = box["server"]
-    yield srv
-    srv.io_loop.add_callback(lambda: (srv.stop(), srv.io_loop.stop()))
-    thread.join(10)
-    if saved is None:
-        os.environ.pop("BOKEH_RESOURCES", None)
-    else:
-        os.environ["BOKEH_RESOURCES"] = saved
+    with gh.server_in_thread(check_unused_sessions_ms=100, unused_session_lifetime_ms=200) as srv:
+        yield srv
 
 
 def url_of(srv: Any) -> str:
@@ -74,13 +50,7 @@ def alive(cls: type) -> list[Any]:
     return [o for o in gc.get_objects() if type(o) is cls]
 
 
-def wait_until(cond: Callable[[], bool], timeout: float = 30.0, step: float = 0.1) -> bool:
-    t0 = time.monotonic()
-    while time.monotonic() - t0 < timeout:
-        if cond():
-            return True
-        time.sleep(step)
-    return cond()
+wait_until = gh.wait_until
 
 
 def on_server(srv: Any, fn: Callable[[], Any], timeout: float = 30.0) -> Any:

@@ -21,6 +21,20 @@ for a websocket once its HTTP upgrade is done, and Bokeh sends each message as s
 frames (header, metadata, content): with Nagle on, the frames after the first wait for the
 browser's acknowledgement of the first, which a delayed ACK holds back for up to 40 ms on Linux.
 ``CAPTURABILITY_GUI_NAGLE=1`` keeps Nagle on (for bench/gui.py's comparison).
+
+The command line's server runs with Python's objects allocated by the C library's ``malloc``
+(``PYTHONMALLOC=malloc``, :func:`system_allocator`: the process starts itself again once with it). A session
+allocates some 3.5 MB of small Python objects (Bokeh models, properties, messages); with Python's own
+allocator (pymalloc) they fill 1 MiB arenas that go back to the system only when *every* object in them is
+freed. When sessions close, all their objects are freed (``tests/test_gui_memory.py``), yet a few hundred
+long-lived ones allocated meanwhile (interpreter and library caches, ``abc`` caches, timers) sit in many of
+those arenas: measured with 20 sessions (5 animating), 3,300-3,900 empty 16 KiB pools (54-64 MB) stayed in
+53-64 partly used arenas, so the server's resident memory stayed 54-67 MB above what it was before the
+sessions. With ``malloc``, the heap is trimmed page by page after sessions close (``malloc_trim``, in
+:func:`capturability.gui.app.release_memory`): 7-16 MB stay (bench/gui.py prints both; ``--pymalloc``
+for the old allocator). The latency of interactions is the same with either (bench/gui.py, multi-session mode).
+``CAPTURABILITY_GUI_PYMALLOC=1`` keeps Python's allocator; an allocator the user chose
+(``PYTHONMALLOC`` set) is kept.
 """
 
 from __future__ import annotations
@@ -29,7 +43,7 @@ import os
 import sys
 from typing import Any
 
-__all__ = ["DEFAULT_HOST", "DEFAULT_PORT", "free_port", "no_delay", "serve", "url_for"]
+__all__ = ["DEFAULT_HOST", "DEFAULT_PORT", "free_port", "no_delay", "serve", "system_allocator", "url_for"]
 
 DEFAULT_HOST = "127.0.0.1"
 DEFAULT_PORT = 5006
@@ -66,6 +80,38 @@ def no_delay(server: Any) -> None:
         return opened(protocol, socket, *args, **kwargs)
 
     tornado_app.new_connection = new_connection
+
+
+def _command_line_process() -> bool:
+    """Whether this process is the ``capturability`` command line (``python -m capturability.cli`` or the script)."""
+    main = sys.modules.get("__main__")
+    spec = getattr(main, "__spec__", None)
+    if spec is not None and getattr(spec, "name", None) == "capturability.cli":
+        return True
+    return os.path.basename(str(getattr(main, "__file__", "") or "")) == "capturability"
+
+
+def system_allocator(environ: Any = None, *, platform: str | None = None, command_line: bool | None = None) -> bool:
+    """Whether the server process should start again with ``PYTHONMALLOC=malloc`` (see the module docstring).
+
+    True for the command line's server on Linux (glibc: freed heap pages go back to the system with
+    ``malloc_trim``) unless ``PYTHONMALLOC`` is set already (by the user, or by the restart itself) or
+    ``CAPTURABILITY_GUI_PYMALLOC=1``. Never for a server started inside another program (tests).
+    """
+    env = os.environ if environ is None else environ
+    if (platform or sys.platform) != "linux" or "PYTHONMALLOC" in env or env.get("CAPTURABILITY_GUI_PYMALLOC", "") == "1":
+        return False
+    return _command_line_process() if command_line is None else command_line
+
+
+def _restart_with_system_allocator() -> None:
+    """Replace this process by the same command with ``PYTHONMALLOC=malloc`` (same process id, arguments, environment)."""
+    argv = list(getattr(sys, "orig_argv", []) or [])
+    if not argv:
+        return
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os.execve(sys.executable, [sys.executable, *argv[1:]], dict(os.environ, PYTHONMALLOC="malloc"))
 
 
 def _report_gc_pauses(min_ms: float = 2.0) -> None:
@@ -128,6 +174,8 @@ def serve(port: int = DEFAULT_PORT, host: str = DEFAULT_HOST, open_browser: bool
         raise ValueError(f"port must be an integer in 0..65535 (got {port!r})")
     if not isinstance(host, str) or not host:
         raise ValueError(f"host must be a host name or address (got {host!r})")
+    if system_allocator():
+        _restart_with_system_allocator()
     pn = _configure()
     from .app import create_app
 
