@@ -12,9 +12,8 @@ once, during its first sessions). One session with its document traces about
 keeps one deliberately and checks that it is caught.
 
 What this cannot see is the allocator: freed memory that the process keeps (Python's arenas, the C heap); for
-that, bench/gui.py prints the server's resident memory before, with and after the sessions (see
-``capturability.gui.server``: the command line's server runs with ``PYTHONMALLOC=malloc``), and
-``test_command_line_server_uses_the_system_allocator`` checks that setting.
+that, bench/gui.py prints the server's resident memory before, with and after the sessions (and ``--malloc``
+compares ``PYTHONMALLOC=malloc``, see ``capturability.gui.server``), and the last two tests check that setting.
 """
 
 from __future__ import annotations
@@ -172,19 +171,21 @@ def test_a_session_kept_alive_is_caught(server: Any) -> None:
     kept.clear()
 
 
-def test_command_line_server_uses_the_system_allocator() -> None:
-    """``capturability gui`` restarts itself once with ``PYTHONMALLOC=malloc`` (same process); not when
-    ``CAPTURABILITY_GUI_PYMALLOC=1`` or ``PYTHONMALLOC`` is set, and never inside another program."""
-    assert not gserver.system_allocator({}, command_line=False)  # this test process
-    assert gserver.system_allocator({}, platform="linux", command_line=True)
-    assert not gserver.system_allocator({}, platform="darwin", command_line=True)
-    assert not gserver.system_allocator({"PYTHONMALLOC": "pymalloc"}, platform="linux", command_line=True)
-    assert not gserver.system_allocator({"CAPTURABILITY_GUI_PYMALLOC": "1"}, platform="linux", command_line=True)
+def test_command_line_server_restarts_with_the_system_allocator_on_request() -> None:
+    """``CAPTURABILITY_GUI_MALLOC=1``: ``capturability gui`` restarts itself once with ``PYTHONMALLOC=malloc`` (same
+    process); not without it, not when ``PYTHONMALLOC`` is set, and never inside another program."""
+    on = {"CAPTURABILITY_GUI_MALLOC": "1"}
+    assert not gserver.system_allocator(on, command_line=False)  # this test process
+    assert gserver.system_allocator(on, platform="linux", command_line=True)
+    assert not gserver.system_allocator({}, platform="linux", command_line=True)  # the default: pymalloc
+    assert not gserver.system_allocator(on, platform="darwin", command_line=True)
+    assert not gserver.system_allocator({**on, "PYTHONMALLOC": "pymalloc"}, platform="linux", command_line=True)
     if sys.platform != "linux":
         pytest.skip("the restart is for glibc's malloc_trim (Linux)")
-    for extra, expected in (({}, "PYTHONMALLOC=malloc"), ({"CAPTURABILITY_GUI_PYMALLOC": "1"}, "pymalloc")):
-        saved = {k: os.environ.get(k) for k in ("CAPTURABILITY_GUI_PYMALLOC", "PYTHONMALLOC")}
-        os.environ.pop("PYTHONMALLOC", None)
+    for extra, expected in ((on, "PYTHONMALLOC=malloc"), ({}, "pymalloc")):
+        saved = {k: os.environ.get(k) for k in ("CAPTURABILITY_GUI_MALLOC", "PYTHONMALLOC")}
+        for k in saved:
+            os.environ.pop(k, None)
         os.environ.update(extra)
         info: dict[str, Any] = {}
         try:
@@ -201,7 +202,8 @@ def test_command_line_server_uses_the_system_allocator() -> None:
 def test_the_restart_keeps_the_command() -> None:
     """The restarted process runs the same command line (arguments and all) and prints its URL once."""
     exe = [sys.executable, "-m", "capturability.cli", "gui", "--no-browser", "--port", "0", "--json"]
-    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONMALLOC", "CAPTURABILITY_GUI_PYMALLOC")}
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONMALLOC"}
+    env["CAPTURABILITY_GUI_MALLOC"] = "1"
     proc = subprocess.Popen(exe, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     try:
         assert proc.stdout is not None

@@ -22,18 +22,18 @@ frames (header, metadata, content): with Nagle on, the frames after the first wa
 browser's acknowledgement of the first, which a delayed ACK holds back for up to 40 ms on Linux.
 ``CAPTURABILITY_GUI_NAGLE=1`` keeps Nagle on (for bench/gui.py's comparison).
 
-The command line's server runs with Python's objects allocated by the C library's ``malloc``
-(``PYTHONMALLOC=malloc``, :func:`system_allocator`: the process starts itself again once with it). A session
-allocates some 3.5 MB of small Python objects (Bokeh models, properties, messages); with Python's own
-allocator (pymalloc) they fill 1 MiB arenas that go back to the system only when *every* object in them is
-freed. When sessions close, all their objects are freed (``tests/test_gui_memory.py``), yet a few hundred
-long-lived ones allocated meanwhile (interpreter and library caches, ``abc`` caches, timers) sit in many of
-those arenas: measured with 20 sessions (5 animating), 3,300-3,900 empty 16 KiB pools (54-64 MB) stayed in
-53-64 partly used arenas, so the server's resident memory stayed 54-67 MB above what it was before the
-sessions. With ``malloc``, the heap is trimmed page by page after sessions close (``malloc_trim``, in
-:func:`capturability.gui.app.release_memory`): 7-16 MB stay (bench/gui.py prints both; ``--pymalloc``
-for the old allocator). The latency of interactions is the same with either (bench/gui.py, multi-session mode).
-``CAPTURABILITY_GUI_PYMALLOC=1`` keeps Python's allocator; an allocator the user chose
+Memory after sessions close (measured, 20 sessions of which 5 animate, bench/gui.py): every object of a
+closed session is freed (``tests/test_gui_memory.py``), but with Python's own allocator (pymalloc) the freed
+memory stays in the process: a session allocates some 3.5 MB of small Python objects (Bokeh models, properties,
+messages), which fill 1 MiB arenas that go back to the system only when *every* object in them is freed, and a
+few hundred long-lived objects allocated meanwhile (interpreter and library caches, ``abc`` caches, timers) sit
+in many of them: 3,300-3,900 empty 16 KiB pools (54-64 MB) stayed in 53-64 partly used arenas, and the resident
+memory 50-60 MB above its level before the sessions (reused by the next sessions: no growth from round to
+round). ``CAPTURABILITY_GUI_MALLOC=1`` makes the command line's server start itself again once with
+``PYTHONMALLOC=malloc`` (:func:`system_allocator`): Python's objects then live in the C heap, which
+:func:`capturability.gui.app.release_memory` trims page by page after sessions close (8 MB stay instead of
+50-60), but interactions are slower (p50 66-71 ms instead of 38 ms, bursts of 10 pushes 560-600 ms instead of
+275 ms, 10-15 % more CPU per animation frame), so it is not the default. An allocator the user chose
 (``PYTHONMALLOC`` set) is kept.
 """
 
@@ -95,11 +95,11 @@ def system_allocator(environ: Any = None, *, platform: str | None = None, comman
     """Whether the server process should start again with ``PYTHONMALLOC=malloc`` (see the module docstring).
 
     True for the command line's server on Linux (glibc: freed heap pages go back to the system with
-    ``malloc_trim``) unless ``PYTHONMALLOC`` is set already (by the user, or by the restart itself) or
-    ``CAPTURABILITY_GUI_PYMALLOC=1``. Never for a server started inside another program (tests).
+    ``malloc_trim``) when ``CAPTURABILITY_GUI_MALLOC=1``, unless ``PYTHONMALLOC`` is set already (by the user,
+    or by the restart itself). Never for a server started inside another program (tests).
     """
     env = os.environ if environ is None else environ
-    if (platform or sys.platform) != "linux" or "PYTHONMALLOC" in env or env.get("CAPTURABILITY_GUI_PYMALLOC", "") == "1":
+    if (platform or sys.platform) != "linux" or "PYTHONMALLOC" in env or env.get("CAPTURABILITY_GUI_MALLOC", "") != "1":
         return False
     return _command_line_process() if command_line is None else command_line
 
@@ -111,7 +111,10 @@ def _restart_with_system_allocator() -> None:
         return
     sys.stdout.flush()
     sys.stderr.flush()
-    os.execve(sys.executable, [sys.executable, *argv[1:]], dict(os.environ, PYTHONMALLOC="malloc"))
+    try:
+        os.execve(sys.executable, [sys.executable, *argv[1:]], dict(os.environ, PYTHONMALLOC="malloc"))
+    except OSError as exc:  # cannot start again (no executable?): serve with Python's allocator
+        print(f"capturability gui: could not restart with PYTHONMALLOC=malloc ({exc}); serving anyway", file=sys.stderr)
 
 
 def _report_gc_pauses(min_ms: float = 2.0) -> None:
