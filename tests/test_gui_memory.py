@@ -19,6 +19,7 @@ compares ``PYTHONMALLOC=malloc``, see ``capturability.gui.server``), and the las
 from __future__ import annotations
 
 import gc
+import logging
 import os
 import subprocess
 import sys
@@ -44,7 +45,10 @@ from capturability.gui import app as gapp  # noqa: E402
 from capturability.gui import server as gserver  # noqa: E402
 from capturability.gui.engine import Explorer  # noqa: E402
 
-pytestmark = pytest.mark.gui
+# pytest records every warning a test emits, with the objects of its message: Panel 1.9 warns
+# (PendingDeprecationWarning, "Widget.name is deprecated") for every widget of every session, and those records
+# (measured: +75 kB traced per round of 3 sessions, none of it the server's) would count as the server's memory
+pytestmark = [pytest.mark.gui, pytest.mark.filterwarnings("ignore")]
 
 QUERY = {"preset": "anthropomorphic", "model": "reaction_mass"}
 PAGES = 3  # per round
@@ -58,8 +62,19 @@ MODEL_SLACK = 5
 
 @pytest.fixture(scope="module")
 def server() -> Iterator[Any]:
-    with gh.server_in_thread(check_unused_sessions_ms=100, unused_session_lifetime_ms=200) as srv:
-        yield srv
+    # Panel's loggers are at DEBUG: with propagation on, pytest's log capture keeps every record of every
+    # session ("received bokeh event ...") and the objects its arguments refer to, which is the harness's memory,
+    # not the server's; the server's own handlers still see everything
+    loggers = [logging.getLogger(name) for name in ("panel", "bokeh")]
+    saved = [lg.propagate for lg in loggers]
+    for lg in loggers:
+        lg.propagate = False
+    try:
+        with gh.server_in_thread(check_unused_sessions_ms=100, unused_session_lifetime_ms=200) as srv:
+            yield srv
+    finally:
+        for lg, p in zip(loggers, saved, strict=True):
+            lg.propagate = p
 
 
 def url_of(srv: Any) -> str:
