@@ -361,3 +361,26 @@ def test_dense_random_batch_equals_numpy(model: cap.GaitModel) -> None:
     rng = np.random.default_rng(99)
     lg = cap.Lunge.available() if model.has_reaction_mass else cap.Lunge.used()
     _batch_equals_numpy_and_single(model, _scaled(model, random_batch(rng, 1500, lg)), singles=20)
+
+
+@pytest.mark.parametrize(("poly", "rhos"), [
+    # a sharp vertex at 0.9 R pointing away from the centre: its arc's ends are inside the step circle
+    # at every level, its middle (farthest point, direction p) outside
+    ([(0.9, 0.0), (-0.5, 0.05), (-0.5, -0.05)], [0.12, 0.15, 0.16, 0.14]),
+    # a sharp vertex at 1.1 R pointing at the centre: its arc's ends are outside at every level, its
+    # middle (nearest point, direction -p) inside
+    ([(1.1, 0.0), (2.5, -0.05), (2.5, 0.05)], [0.12, 0.15, 0.2, 0.13]),
+])
+def test_vertex_arcs_crossing_only_in_their_middle(poly: list[tuple[float, float]], rhos: list[float]) -> None:
+    """The areas kernel's classification of vertex arcs for all levels at once (inside or outside the
+    step circle at every level by their ends) against shapely buffers of the polygon (2048 segments a
+    quarter circle: area error ~1e-7 R^2; a wrong class would miss ~1e-2 R^2)."""
+    from capturability import _fast
+
+    p = np.array(poly)
+    r = np.array(rhos)
+    out = np.empty(len(r))
+    _fast._areas(p, r, 1.0, max(1.0, float(np.abs(p).max())), _fast._scratch(len(p), len(r))[1], out)
+    disk = Point(0.0, 0.0).buffer(1.0, quad_segs=2048)
+    ref = [Polygon(poly).buffer(rho, quad_segs=2048).intersection(disk).area for rho in rhos]
+    np.testing.assert_allclose(out, ref, rtol=0, atol=1e-5)

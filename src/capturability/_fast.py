@@ -463,7 +463,7 @@ def _trim(w: np.ndarray, lim: float, out: np.ndarray) -> tuple[np.ndarray, float
     return out[:c], scale
 
 
-AREA_ROWS = 10  # per-piece rows of the scratch buffer of _areas
+AREA_ROWS = 12  # per-piece rows of the scratch buffer of _areas
 #: angle (rad) between two crossings of the step circle below which they are taken as one place (a
 #: tangency or a junction of two pieces on the circle): the side of the circle is then tested directly
 ISOLATED = 1e-9
@@ -524,6 +524,10 @@ def _areas(p: np.ndarray, rhos: np.ndarray, R: float, scale: float, bufs: Bufs, 
     phi0 = work[9, :m]
     valid = flags[0, :m]
     arc_valid = flags[1, :m]
+    far_in = flags[2, :m]  # the arc's farthest point from the centre (direction p_j) within it
+    near_in = flags[3, :m]  # ... its nearest point (direction -p_j)
+    hpv = work[10, :m]  # p_j . n_prev and p_j . n_j
+    hjv = work[11, :m]
     prv = ints[:m]
     cross_kind = ints[m:7 * m + 2]
     e_mix = ints[7 * m + 2:8 * m + 2]  # the edges and arcs visited per level
@@ -613,9 +617,39 @@ def _areas(p: np.ndarray, rhos: np.ndarray, R: float, scale: float, bufs: Bufs, 
             if d2[j] > miss2:  # the arc's disk misses the circle's at every level (kappa < -1)
                 continue
             pj = prv[j]
-            if not point_only and d2[j] < in2:  # the whole arc inside at every level
-                c = nx[pj] * ny[j] - ny[pj] * nx[j]
-                dt = nx[pj] * nx[j] + ny[pj] * ny[j]
+            whole_in = not point_only and d2[j] < in2
+            c = nx[pj] * ny[j] - ny[pj] * nx[j]
+            dt = nx[pj] * nx[j] + ny[pj] * ny[j]
+            hp = 0.0
+            hj = 0.0
+            c1 = 0.0
+            c2 = 0.0
+            if not point_only and not whole_in:
+                # the arc inside at every level by its ends (|p + rho n|^2 is convex in rho: inside at the
+                # least and the largest rho) and its farthest point (direction p) not within it (span < pi),
+                # as the per-level test; or outside at every level by its ends' least distances over
+                # [rlo, rhi] and its nearest point (direction -p) not within it: dropped
+                hp = p[j, 0] * nx[pj] + p[j, 1] * ny[pj]
+                hj = p[j, 0] * nx[j] + p[j, 1] * ny[j]
+                c1 = nx[pj] * p[j, 1] - ny[pj] * p[j, 0]
+                c2 = p[j, 0] * ny[j] - p[j, 1] * nx[j]
+                if c >= 0.0 and dt > 0.0:
+                    sp_lt_pi = True
+                else:
+                    sp = math.atan2(c, dt)
+                    if sp < -1e-12:
+                        sp += TWO_PI
+                    sp_lt_pi = min(max(sp, 0.0), math.pi) < math.pi
+                if sp_lt_pi:
+                    if not (c1 >= 0.0 and c2 >= 0.0):
+                        whole_in = (d2[j] + 2.0 * rlo * hp + qlo < r_in2 and d2[j] + 2.0 * rlo * hj + qlo < r_in2
+                                    and d2[j] + 2.0 * rhi * hp + qhi < r_in2 and d2[j] + 2.0 * rhi * hj + qhi < r_in2)
+                    if not whole_in and not (c1 <= 0.0 and c2 <= 0.0):
+                        tp = min(max(-hp, rlo), rhi)  # the rho of the least distance of each end
+                        tj = min(max(-hj, rlo), rhi)
+                        if d2[j] + 2.0 * tp * hp + tp * tp > r_out2 and d2[j] + 2.0 * tj * hj + tj * tj > r_out2:
+                            continue
+            if whole_in:  # the whole arc inside at every level
                 cross_in += p[j, 0] * (ny[j] - ny[pj]) - p[j, 1] * (nx[j] - nx[pj])
                 n_in += 1
                 if c >= 0.0 and dt > 0.0:
@@ -643,6 +677,10 @@ def _areas(p: np.ndarray, rhos: np.ndarray, R: float, scale: float, bufs: Bufs, 
             if not span[j] > 0:
                 continue
             dist[j] = math.sqrt(d2[j])
+            hpv[j] = hp
+            hjv[j] = hj
+            far_in[j] = c1 >= 0.0 and c2 >= 0.0
+            near_in[j] = c1 <= 0.0 and c2 <= 0.0
             a_mix[na] = j
             na += 1
         if run_end >= 0:
@@ -687,13 +725,11 @@ def _areas(p: np.ndarray, rhos: np.ndarray, R: float, scale: float, bufs: Bufs, 
                     # (and outside when its ends are and its nearest point, direction -p, is not within it)
                     inner = dj + rho < r_in
                     if not inner:
-                        a2 = (ox + rho * nx[pj]) ** 2 + (oy + rho * ny[pj]) ** 2
-                        b2 = (ox + rho * nx[j]) ** 2 + (oy + rho * ny[j]) ** 2
-                        c1 = nx[pj] * oy - ny[pj] * ox
-                        c2 = ox * ny[j] - oy * nx[j]
+                        a2 = d2[j] + 2.0 * rho * hpv[j] + rr  # |p + rho n_prev|^2, |p + rho n_j|^2
+                        b2 = d2[j] + 2.0 * rho * hjv[j] + rr
                         if a2 < r_in2 and b2 < r_in2:
-                            inner = sp < math.pi and not (c1 >= 0.0 and c2 >= 0.0)
-                        elif a2 > r_out2 and b2 > r_out2 and sp < math.pi and not (c1 <= 0.0 and c2 <= 0.0):
+                            inner = sp < math.pi and not far_in[j]
+                        elif a2 > r_out2 and b2 > r_out2 and sp < math.pi and not near_in[j]:
                             continue  # outside the circle: nothing
                     if inner:  # the whole arc: its closed form
                         total += 0.5 * rr * sp + 0.5 * rho * (ox * (ny[j] - ny[pj]) - oy * (nx[j] - nx[pj]))
@@ -799,7 +835,7 @@ def _scratch(n: int, L: int) -> tuple[Bufs, Bufs]:
     m = n + FAN_PIECES + 3  # the most vertices a wedge has
     wedge_bufs = (np.empty((n, 2)), np.empty((FAN_PIECES + 3, 2)), np.empty((m, 2)), np.empty((3, m)),
                   np.empty(m, dtype=np.int64))
-    area_bufs = (np.empty((AREA_ROWS, m)), np.empty((2, m), dtype=np.bool_),
+    area_bufs = (np.empty((AREA_ROWS, m)), np.empty((4, m), dtype=np.bool_),
                  np.empty(9 * m + 2, dtype=np.int64), np.empty((3, 6 * m + 2)), np.empty(L), np.empty((m, 2)))
     return wedge_bufs, area_bufs
 
