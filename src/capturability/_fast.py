@@ -108,13 +108,13 @@ def _fan_generic(fan: np.ndarray, x: float, y: float, radius: float, foot: np.nd
         for i in range(n):
             wx = x - foot[i, 0]
             wy = y - foot[i, 1]
-            w2 = wx * wx + wy * wy
-            sn = radius / math.sqrt(w2)
-            cs = math.sqrt(max(1.0 - sn * sn, 0.0))
-            lx = cs * wx + sn * wy
-            ly = -sn * wx + cs * wy
-            ux = cs * wx - sn * wy
-            uy = sn * wx + cs * wy
+            # the tangents scaled by |w| (one square root): only their directions are compared, and the
+            # extreme ones normalised after the loop
+            cs = math.sqrt(max(wx * wx + wy * wy - radius * radius, 0.0))
+            lx = cs * wx + radius * wy
+            ly = -radius * wx + cs * wy
+            ux = cs * wx - radius * wy
+            uy = radius * wx + cs * wy
             if i == 0 or tlx * ly - tly * lx < 0:
                 tlx = lx
                 tly = ly
@@ -232,13 +232,44 @@ def _edges(a: np.ndarray, ex: np.ndarray, ey: np.ndarray, ang: np.ndarray, tail:
     return cnt, start
 
 
+@njit(cache=True)
+def _edges_half(a: np.ndarray, ex: np.ndarray, ey: np.ndarray, half: np.ndarray, tail: np.ndarray) -> tuple[int, int]:
+    """Non-zero edges of the convex polygon ``a`` (from 0): vector, half of the plane of its direction (0: angle
+    in [0, pi), the pseudo-angles [0, 2); 1: [pi, 2 pi)), tail vertex; returns their number and the position
+    where the cyclic sequence starts (the one edge of the upper half after one of the lower), or -1 when
+    that place is not unique (round-off in a degenerate polygon: :func:`_edges` then)."""
+    n = a.shape[0]
+    cnt = 0
+    for i in range(n):
+        j = i + 1 if i + 1 < n else 0
+        dx = a[j, 0] - a[i, 0]
+        dy = a[j, 1] - a[i, 1]
+        if dx == 0.0 and dy == 0.0:
+            continue
+        ex[cnt] = dx
+        ey[cnt] = dy
+        half[cnt] = 0.0 if dy > 0.0 or (dy == 0.0 and dx > 0.0) else 1.0
+        tail[cnt] = i
+        cnt += 1
+    start = -1
+    for t in range(cnt):
+        if half[t] == 0.0 and half[t - 1 if t > 0 else cnt - 1] == 1.0:
+            if start >= 0:
+                return cnt, -1
+            start = t
+    return cnt, start
+
+
 @njit(cache=True, inline="always")
 def _sum(a: np.ndarray, fan: np.ndarray, work: np.ndarray, ints: np.ndarray, out: np.ndarray, ox: float = 0.0,
          oy: float = 0.0) -> np.ndarray:
     """Minkowski sum of the convex CCW polygon a (or a point) and the fan (or a segment): a view of ``out``.
 
     Edges are merged by angle (the classic O(n + m) construction, as _geometry.minkowski_sum);
-    both edge sequences are already cyclically sorted, so no sort is needed. Zero-length edges
+    both edge sequences are already cyclically sorted, so no sort is needed. The polygon's sequence
+    starts where the directions pass from the lower half-plane to the upper (sign tests only), the
+    fan's after its largest drop of pseudo-angle; two edges are compared by their half-planes, then by
+    their cross product (the order of the pseudo-angles, without a division per edge). Zero-length edges
     add nothing and are left out; a polygon whose edges all vanish is a point. ``work`` (>= 3 rows
     of n + m), ``ints`` (>= n + m) and ``out`` (>= n + m rows) are scratch buffers; the sum is stored
     relative to the point (ox, oy).
@@ -249,13 +280,19 @@ def _sum(a: np.ndarray, fan: np.ndarray, work: np.ndarray, ints: np.ndarray, out
     ey = work[1]
     ang = work[2]
     tail = ints
-    na, sa = _edges(a, ex, ey, ang, tail, 0)
+    na, sa = _edges_half(a, ex, ey, ang, tail)
+    if sa < 0:
+        na, sa = _edges(a, ex, ey, ang, tail, 0)
+        for t in range(na):
+            ang[t] = 0.0 if ang[t] < 2.0 else 1.0
     if na == 0:  # a point
         for i in range(m):
             out[i, 0] = (fan[i, 0] + a[0, 0]) - ox
             out[i, 1] = (fan[i, 1] + a[0, 1]) - oy
         return out[:m]
     nf, sf = _edges(fan, ex, ey, ang, tail, na)
+    for t in range(na, na + nf):
+        ang[t] = 0.0 if ang[t] < 2.0 else 1.0  # the half-planes, as those of the polygon's edges
     if nf == 0:
         for i in range(n):
             out[i, 0] = (a[i, 0] + fan[0, 0]) - ox
@@ -272,7 +309,8 @@ def _sum(a: np.ndarray, fan: np.ndarray, work: np.ndarray, ints: np.ndarray, out
     for s in range(na + nf - 1):
         ea = sa + i if sa + i < na else sa + i - na  # (sa + i) mod na, no division
         ef = sf + j if sf + j < nf else sf + j - nf
-        if j == nf or (i < na and ang[ea] <= ang[na + ef]):
+        if j == nf or (i < na and (ang[ea] < ang[na + ef] or (ang[ea] == ang[na + ef]
+                                                              and ex[ea] * ey[na + ef] - ey[ea] * ex[na + ef] >= 0.0))):
             e = ea
             i += 1
         else:
