@@ -505,8 +505,9 @@ AREA_ROWS = 12  # per-piece rows of the scratch buffer of _areas
 #: angle (rad) between two crossings of the step circle below which they are taken as one place (a
 #: tangency or a junction of two pieces on the circle): the side of the circle is then tested directly
 ISOLATED = 1e-9
-#: cosine of the turn of the normals (60 degrees) beyond which a run of vertex arcs is closed (_areas)
-RUN_COS = 0.5
+#: cosine of the turn of the normals (about 168.5 degrees, short of the wrap of atan2 at 180) that a run of
+#: vertex arcs may not reach (_areas)
+RUN_COS = -0.98
 #: |argument| (rad) of the crossings' product below which the circle's term is summed angle by angle (_areas)
 BRANCH_TOL = 1e-6
 
@@ -691,7 +692,10 @@ def _areas(p: np.ndarray, rhos: np.ndarray, R: float, scale: float, bufs: Bufs, 
                 cross_in += p[j, 0] * (ny[j] - ny[pj]) - p[j, 1] * (nx[j] - nx[pj])
                 n_in += 1
                 if c >= 0.0 and dt > 0.0:
-                    if run_end >= 0 and (run_end != pj or ux * nx[run_end] + uy * ny[run_end] < RUN_COS):
+                    # the run goes on if this arc continues it and the turn from its first normal to n_j
+                    # stays in [0, acos(RUN_COS)) (each arc turning by less than 90 degrees)
+                    if run_end >= 0 and (run_end != pj or ux * ny[j] - uy * nx[j] < 0.0
+                                         or ux * nx[j] + uy * ny[j] <= RUN_COS):
                         span_in += math.atan2(ux * ny[run_end] - uy * nx[run_end], ux * nx[run_end] + uy * ny[run_end])
                         run_end = -1
                     if run_end < 0:
@@ -915,8 +919,22 @@ def _prepare(xi: np.ndarray, radius: float, ankle: np.ndarray, foot: np.ndarray,
     lb = 0.0
     qx = foot[0, 0]
     qy = foot[0, 1]
+    far_off = False
+    if n > 1:
+        # an ICP farther from the ankle than the foot's farthest vertex by more than the lunge radius (and
+        # a margin): not 0-step capturable, so none of the distance loop below is needed (mode 0)
+        rc2 = 0.0
+        for i in range(n):
+            fx = foot[i, 0] - ankle[0]
+            fy = foot[i, 1] - ankle[1]
+            rc2 = max(rc2, fx * fx + fy * fy)
+        gx = xi[0] - ankle[0]
+        gy = xi[1] - ankle[1]
+        far_off = math.sqrt(gx * gx + gy * gy) > (math.sqrt(rc2) + radius + 1e-12 * z0) * (1.0 + 1e-9)
     if n == 1:
         d = math.hypot(xi[0] - foot[0, 0], xi[1] - foot[0, 1])
+    elif far_off:
+        d = 1e300
     else:
         d = 1e300
         inside = True
