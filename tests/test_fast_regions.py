@@ -384,3 +384,20 @@ def test_vertex_arcs_crossing_only_in_their_middle(poly: list[tuple[float, float
     disk = Point(0.0, 0.0).buffer(1.0, quad_segs=2048)
     ref = [Polygon(poly).buffer(rho, quad_segs=2048).intersection(disk).area for rho in rhos]
     np.testing.assert_allclose(out, ref, rtol=0, atol=1e-5)
+
+
+@pytest.mark.parametrize("n", [3, 4, 7, 40])
+def test_polygon_inside_the_step_circle_at_every_level_steiner(n: int) -> None:
+    """The areas kernel with every piece inside the step circle at every level (the vertex arcs summed
+    by runs, each run's turn by one atan2; a run must not turn by pi or more) against Steiner's
+    formula area(P ⊕ disk(rho)) = A + perimeter rho + pi rho^2 of a regular n-gon."""
+    from capturability import _fast
+
+    ang = 0.3 + 2.0 * math.pi * np.arange(n) / n
+    p = 0.2 * np.column_stack([np.cos(ang), np.sin(ang)]) + [0.05, -0.03]
+    r = np.array([0.1, 0.3, 0.5, 0.0, 0.2])
+    out = np.empty(len(r))
+    _fast._areas(p, r, 1.0, 1.0, _fast._scratch(n, len(r))[1], out)
+    area = 0.5 * n * 0.2**2 * math.sin(2.0 * math.pi / n)
+    perimeter = n * 2.0 * 0.2 * math.sin(math.pi / n)
+    np.testing.assert_allclose(out, area + perimeter * r + math.pi * r**2, rtol=0, atol=1e-14)
