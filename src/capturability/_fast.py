@@ -108,13 +108,13 @@ def _fan_generic(fan: np.ndarray, x: float, y: float, radius: float, foot: np.nd
         for i in range(n):
             wx = x - foot[i, 0]
             wy = y - foot[i, 1]
-            w2 = wx * wx + wy * wy
-            sn = radius / math.sqrt(w2)
-            cs = math.sqrt(max(1.0 - sn * sn, 0.0))
-            lx = cs * wx + sn * wy
-            ly = -sn * wx + cs * wy
-            ux = cs * wx - sn * wy
-            uy = sn * wx + cs * wy
+            # the tangents scaled by |w| (one square root): only their directions are compared, and the
+            # extreme ones normalised after the loop
+            cs = math.sqrt(max(wx * wx + wy * wy - radius * radius, 0.0))
+            lx = cs * wx + radius * wy
+            ly = -radius * wx + cs * wy
+            ux = cs * wx - radius * wy
+            uy = radius * wx + cs * wy
             if i == 0 or tlx * ly - tly * lx < 0:
                 tlx = lx
                 tly = ly
@@ -232,13 +232,44 @@ def _edges(a: np.ndarray, ex: np.ndarray, ey: np.ndarray, ang: np.ndarray, tail:
     return cnt, start
 
 
+@njit(cache=True)
+def _edges_half(a: np.ndarray, ex: np.ndarray, ey: np.ndarray, half: np.ndarray, tail: np.ndarray) -> tuple[int, int]:
+    """Non-zero edges of the convex polygon ``a`` (from 0): vector, half of the plane of its direction (0: angle
+    in [0, pi), the pseudo-angles [0, 2); 1: [pi, 2 pi)), tail vertex; returns their number and the position
+    where the cyclic sequence starts (the one edge of the upper half after one of the lower), or -1 when
+    that place is not unique (round-off in a degenerate polygon: :func:`_edges` then)."""
+    n = a.shape[0]
+    cnt = 0
+    for i in range(n):
+        j = i + 1 if i + 1 < n else 0
+        dx = a[j, 0] - a[i, 0]
+        dy = a[j, 1] - a[i, 1]
+        if dx == 0.0 and dy == 0.0:
+            continue
+        ex[cnt] = dx
+        ey[cnt] = dy
+        half[cnt] = 0.0 if dy > 0.0 or (dy == 0.0 and dx > 0.0) else 1.0
+        tail[cnt] = i
+        cnt += 1
+    start = -1
+    for t in range(cnt):
+        if half[t] == 0.0 and half[t - 1 if t > 0 else cnt - 1] == 1.0:
+            if start >= 0:
+                return cnt, -1
+            start = t
+    return cnt, start
+
+
 @njit(cache=True, inline="always")
 def _sum(a: np.ndarray, fan: np.ndarray, work: np.ndarray, ints: np.ndarray, out: np.ndarray, ox: float = 0.0,
          oy: float = 0.0) -> np.ndarray:
     """Minkowski sum of the convex CCW polygon a (or a point) and the fan (or a segment): a view of ``out``.
 
     Edges are merged by angle (the classic O(n + m) construction, as _geometry.minkowski_sum);
-    both edge sequences are already cyclically sorted, so no sort is needed. Zero-length edges
+    both edge sequences are already cyclically sorted, so no sort is needed. The polygon's sequence
+    starts where the directions pass from the lower half-plane to the upper (sign tests only), the
+    fan's after its largest drop of pseudo-angle; two edges are compared by their half-planes, then by
+    their cross product (the order of the pseudo-angles, without a division per edge). Zero-length edges
     add nothing and are left out; a polygon whose edges all vanish is a point. ``work`` (>= 3 rows
     of n + m), ``ints`` (>= n + m) and ``out`` (>= n + m rows) are scratch buffers; the sum is stored
     relative to the point (ox, oy).
@@ -249,13 +280,19 @@ def _sum(a: np.ndarray, fan: np.ndarray, work: np.ndarray, ints: np.ndarray, out
     ey = work[1]
     ang = work[2]
     tail = ints
-    na, sa = _edges(a, ex, ey, ang, tail, 0)
+    na, sa = _edges_half(a, ex, ey, ang, tail)
+    if sa < 0:
+        na, sa = _edges(a, ex, ey, ang, tail, 0)
+        for t in range(na):
+            ang[t] = 0.0 if ang[t] < 2.0 else 1.0
     if na == 0:  # a point
         for i in range(m):
             out[i, 0] = (fan[i, 0] + a[0, 0]) - ox
             out[i, 1] = (fan[i, 1] + a[0, 1]) - oy
         return out[:m]
     nf, sf = _edges(fan, ex, ey, ang, tail, na)
+    for t in range(na, na + nf):
+        ang[t] = 0.0 if ang[t] < 2.0 else 1.0  # the half-planes, as those of the polygon's edges
     if nf == 0:
         for i in range(n):
             out[i, 0] = (a[i, 0] + fan[0, 0]) - ox
@@ -272,7 +309,8 @@ def _sum(a: np.ndarray, fan: np.ndarray, work: np.ndarray, ints: np.ndarray, out
     for s in range(na + nf - 1):
         ea = sa + i if sa + i < na else sa + i - na  # (sa + i) mod na, no division
         ef = sf + j if sf + j < nf else sf + j - nf
-        if j == nf or (i < na and ang[ea] <= ang[na + ef]):
+        if j == nf or (i < na and (ang[ea] < ang[na + ef] or (ang[ea] == ang[na + ef]
+                                                              and ex[ea] * ey[na + ef] - ey[ea] * ex[na + ef] >= 0.0))):
             e = ea
             i += 1
         else:
@@ -463,12 +501,13 @@ def _trim(w: np.ndarray, lim: float, out: np.ndarray) -> tuple[np.ndarray, float
     return out[:c], scale
 
 
-AREA_ROWS = 10  # per-piece rows of the scratch buffer of _areas
+AREA_ROWS = 12  # per-piece rows of the scratch buffer of _areas
 #: angle (rad) between two crossings of the step circle below which they are taken as one place (a
 #: tangency or a junction of two pieces on the circle): the side of the circle is then tested directly
 ISOLATED = 1e-9
-#: cosine of the turn of the normals (60 degrees) beyond which a run of vertex arcs is closed (_areas)
-RUN_COS = 0.5
+#: cosine of the turn of the normals (about 168.5 degrees, short of the wrap of atan2 at 180) that a run of
+#: vertex arcs may not reach (_areas)
+RUN_COS = -0.98
 #: |argument| (rad) of the crossings' product below which the circle's term is summed angle by angle (_areas)
 BRANCH_TOL = 1e-6
 
@@ -524,6 +563,10 @@ def _areas(p: np.ndarray, rhos: np.ndarray, R: float, scale: float, bufs: Bufs, 
     phi0 = work[9, :m]
     valid = flags[0, :m]
     arc_valid = flags[1, :m]
+    far_in = flags[2, :m]  # the arc's farthest point from the centre (direction p_j) within it
+    near_in = flags[3, :m]  # ... its nearest point (direction -p_j)
+    hpv = work[10, :m]  # p_j . n_prev and p_j . n_j
+    hjv = work[11, :m]
     prv = ints[:m]
     cross_kind = ints[m:7 * m + 2]
     e_mix = ints[7 * m + 2:8 * m + 2]  # the edges and arcs visited per level
@@ -613,13 +656,46 @@ def _areas(p: np.ndarray, rhos: np.ndarray, R: float, scale: float, bufs: Bufs, 
             if d2[j] > miss2:  # the arc's disk misses the circle's at every level (kappa < -1)
                 continue
             pj = prv[j]
-            if not point_only and d2[j] < in2:  # the whole arc inside at every level
-                c = nx[pj] * ny[j] - ny[pj] * nx[j]
-                dt = nx[pj] * nx[j] + ny[pj] * ny[j]
+            whole_in = not point_only and d2[j] < in2
+            c = nx[pj] * ny[j] - ny[pj] * nx[j]
+            dt = nx[pj] * nx[j] + ny[pj] * ny[j]
+            hp = 0.0
+            hj = 0.0
+            c1 = 0.0
+            c2 = 0.0
+            if not point_only and not whole_in:
+                # the arc inside at every level by its ends (|p + rho n|^2 is convex in rho: inside at the
+                # least and the largest rho) and its farthest point (direction p) not within it (span < pi),
+                # as the per-level test; or outside at every level by its ends' least distances over
+                # [rlo, rhi] and its nearest point (direction -p) not within it: dropped
+                hp = p[j, 0] * nx[pj] + p[j, 1] * ny[pj]
+                hj = p[j, 0] * nx[j] + p[j, 1] * ny[j]
+                c1 = nx[pj] * p[j, 1] - ny[pj] * p[j, 0]
+                c2 = p[j, 0] * ny[j] - p[j, 1] * nx[j]
+                if c >= 0.0 and dt > 0.0:
+                    sp_lt_pi = True
+                else:
+                    sp = math.atan2(c, dt)
+                    if sp < -1e-12:
+                        sp += TWO_PI
+                    sp_lt_pi = min(max(sp, 0.0), math.pi) < math.pi
+                if sp_lt_pi:
+                    if not (c1 >= 0.0 and c2 >= 0.0):
+                        whole_in = (d2[j] + 2.0 * rlo * hp + qlo < r_in2 and d2[j] + 2.0 * rlo * hj + qlo < r_in2
+                                    and d2[j] + 2.0 * rhi * hp + qhi < r_in2 and d2[j] + 2.0 * rhi * hj + qhi < r_in2)
+                    if not whole_in and not (c1 <= 0.0 and c2 <= 0.0):
+                        tp = min(max(-hp, rlo), rhi)  # the rho of the least distance of each end
+                        tj = min(max(-hj, rlo), rhi)
+                        if d2[j] + 2.0 * tp * hp + tp * tp > r_out2 and d2[j] + 2.0 * tj * hj + tj * tj > r_out2:
+                            continue
+            if whole_in:  # the whole arc inside at every level
                 cross_in += p[j, 0] * (ny[j] - ny[pj]) - p[j, 1] * (nx[j] - nx[pj])
                 n_in += 1
                 if c >= 0.0 and dt > 0.0:
-                    if run_end >= 0 and (run_end != pj or ux * nx[run_end] + uy * ny[run_end] < RUN_COS):
+                    # the run goes on if this arc continues it and the turn from its first normal to n_j
+                    # stays in [0, acos(RUN_COS)) (each arc turning by less than 90 degrees)
+                    if run_end >= 0 and (run_end != pj or ux * ny[j] - uy * nx[j] < 0.0
+                                         or ux * nx[j] + uy * ny[j] <= RUN_COS):
                         span_in += math.atan2(ux * ny[run_end] - uy * nx[run_end], ux * nx[run_end] + uy * ny[run_end])
                         run_end = -1
                     if run_end < 0:
@@ -643,6 +719,10 @@ def _areas(p: np.ndarray, rhos: np.ndarray, R: float, scale: float, bufs: Bufs, 
             if not span[j] > 0:
                 continue
             dist[j] = math.sqrt(d2[j])
+            hpv[j] = hp
+            hjv[j] = hj
+            far_in[j] = c1 >= 0.0 and c2 >= 0.0
+            near_in[j] = c1 <= 0.0 and c2 <= 0.0
             a_mix[na] = j
             na += 1
         if run_end >= 0:
@@ -687,13 +767,11 @@ def _areas(p: np.ndarray, rhos: np.ndarray, R: float, scale: float, bufs: Bufs, 
                     # (and outside when its ends are and its nearest point, direction -p, is not within it)
                     inner = dj + rho < r_in
                     if not inner:
-                        a2 = (ox + rho * nx[pj]) ** 2 + (oy + rho * ny[pj]) ** 2
-                        b2 = (ox + rho * nx[j]) ** 2 + (oy + rho * ny[j]) ** 2
-                        c1 = nx[pj] * oy - ny[pj] * ox
-                        c2 = ox * ny[j] - oy * nx[j]
+                        a2 = d2[j] + 2.0 * rho * hpv[j] + rr  # |p + rho n_prev|^2, |p + rho n_j|^2
+                        b2 = d2[j] + 2.0 * rho * hjv[j] + rr
                         if a2 < r_in2 and b2 < r_in2:
-                            inner = sp < math.pi and not (c1 >= 0.0 and c2 >= 0.0)
-                        elif a2 > r_out2 and b2 > r_out2 and sp < math.pi and not (c1 <= 0.0 and c2 <= 0.0):
+                            inner = sp < math.pi and not far_in[j]
+                        elif a2 > r_out2 and b2 > r_out2 and sp < math.pi and not near_in[j]:
                             continue  # outside the circle: nothing
                     if inner:  # the whole arc: its closed form
                         total += 0.5 * rr * sp + 0.5 * rho * (ox * (ny[j] - ny[pj]) - oy * (nx[j] - nx[pj]))
@@ -799,7 +877,7 @@ def _scratch(n: int, L: int) -> tuple[Bufs, Bufs]:
     m = n + FAN_PIECES + 3  # the most vertices a wedge has
     wedge_bufs = (np.empty((n, 2)), np.empty((FAN_PIECES + 3, 2)), np.empty((m, 2)), np.empty((3, m)),
                   np.empty(m, dtype=np.int64))
-    area_bufs = (np.empty((AREA_ROWS, m)), np.empty((2, m), dtype=np.bool_),
+    area_bufs = (np.empty((AREA_ROWS, m)), np.empty((4, m), dtype=np.bool_),
                  np.empty(9 * m + 2, dtype=np.int64), np.empty((3, 6 * m + 2)), np.empty(L), np.empty((m, 2)))
     return wedge_bufs, area_bufs
 
@@ -841,8 +919,22 @@ def _prepare(xi: np.ndarray, radius: float, ankle: np.ndarray, foot: np.ndarray,
     lb = 0.0
     qx = foot[0, 0]
     qy = foot[0, 1]
+    far_off = False
+    if n > 1:
+        # an ICP farther from the ankle than the foot's farthest vertex by more than the lunge radius (and
+        # a margin): not 0-step capturable, so none of the distance loop below is needed (mode 0)
+        rc2 = 0.0
+        for i in range(n):
+            fx = foot[i, 0] - ankle[0]
+            fy = foot[i, 1] - ankle[1]
+            rc2 = max(rc2, fx * fx + fy * fy)
+        gx = xi[0] - ankle[0]
+        gy = xi[1] - ankle[1]
+        far_off = math.sqrt(gx * gx + gy * gy) > (math.sqrt(rc2) + radius + 1e-12 * z0) * (1.0 + 1e-9)
     if n == 1:
         d = math.hypot(xi[0] - foot[0, 0], xi[1] - foot[0, 1])
+    elif far_off:
+        d = 1e300
     else:
         d = 1e300
         inside = True
