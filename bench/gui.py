@@ -35,8 +35,9 @@ machines. It also fires bursts of clicks without waiting (queued input must be c
 until the page shows the state after the whole burst is printed) and the server's resident memory
 before the sessions, with them open, after they closed and after ``--rounds`` more rounds of the
 same sessions (a leak grows from round to round; memory that the allocator keeps for reuse does not).
-``--malloc`` runs the server with Python's objects in the C heap (``CAPTURABILITY_GUI_MALLOC=1``: the server
-restarts itself with ``PYTHONMALLOC=malloc``, see ``capturability.gui.server``), for comparison.
+The server runs as ``capturability gui`` does, with Python's objects in the C heap (it restarts itself with
+``PYTHONMALLOC=malloc``, see ``capturability.gui.server``); ``--pymalloc`` keeps Python's own allocator
+(``CAPTURABILITY_GUI_MALLOC=0``: faster, but closed sessions' memory stays in the process), for comparison.
 
 Run: ``.venv/bin/python bench/gui.py [--interactions 40] [--seconds 4] [--sessions 19 --animating 5]``
 """
@@ -308,7 +309,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--rounds", type=int, default=2, help="multi-session mode: open and close the sessions this many times "
                     "(server memory after each; default: %(default)s)")
     ap.add_argument("--nagle", action="store_true", help="keep Nagle's algorithm on the websockets (the old default, to compare)")
-    ap.add_argument("--malloc", action="store_true", help="the server with PYTHONMALLOC=malloc (memory returned, slower; to compare)")
+    ap.add_argument("--pymalloc", action="store_true",
+                    help="the server with Python's own allocator (CAPTURABILITY_GUI_MALLOC=0: faster, memory not returned; to compare)")
     ap.add_argument("--discard-wait", type=float, default=45.0,
                     help="multi-session mode: wait for the server to discard closed sessions (default: %(default)s s)")
     args = ap.parse_args(argv)
@@ -319,8 +321,8 @@ def main(argv: list[str] | None = None) -> int:
     os.environ["CAPTURABILITY_GUI_TIMING"] = "1"  # the server stamps its redraw messages (a few bytes each)
     if args.nagle:
         os.environ["CAPTURABILITY_GUI_NAGLE"] = "1"
-    if args.malloc:
-        os.environ["CAPTURABILITY_GUI_MALLOC"] = "1"
+    if args.pymalloc:
+        os.environ["CAPTURABILITY_GUI_MALLOC"] = "0"
     if args.sessions > 0:
         return multi_session(args)
     from playwright.sync_api import sync_playwright

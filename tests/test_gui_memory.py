@@ -12,8 +12,9 @@ once, during its first sessions). One session with its document traces about
 keeps one deliberately and checks that it is caught.
 
 What this cannot see is the allocator: freed memory that the process keeps (Python's arenas, the C heap); for
-that, bench/gui.py prints the server's resident memory before, with and after the sessions (and ``--malloc``
-compares ``PYTHONMALLOC=malloc``, see ``capturability.gui.server``), and the last two tests check that setting.
+that, bench/gui.py prints the server's resident memory before, with and after the sessions (``--pymalloc``
+compares Python's allocator with the command line's default ``PYTHONMALLOC=malloc``, see
+``capturability.gui.server``), and the last two tests check that setting.
 """
 
 from __future__ import annotations
@@ -186,18 +187,19 @@ def test_a_session_kept_alive_is_caught(server: Any) -> None:
     kept.clear()
 
 
-def test_command_line_server_restarts_with_the_system_allocator_on_request() -> None:
-    """``CAPTURABILITY_GUI_MALLOC=1``: ``capturability gui`` restarts itself once with ``PYTHONMALLOC=malloc`` (same
-    process); not without it, not when ``PYTHONMALLOC`` is set, and never inside another program."""
-    on = {"CAPTURABILITY_GUI_MALLOC": "1"}
+def test_command_line_server_restarts_with_the_system_allocator() -> None:
+    """``capturability gui`` restarts itself once with ``PYTHONMALLOC=malloc`` (same process) by default; not with
+    ``CAPTURABILITY_GUI_MALLOC=0``, not when ``PYTHONMALLOC`` is set, and never inside another program."""
+    on: dict[str, str] = {}
     assert not gserver.system_allocator(on, command_line=False)  # this test process
-    assert gserver.system_allocator(on, platform="linux", command_line=True)
-    assert not gserver.system_allocator({}, platform="linux", command_line=True)  # the default: pymalloc
+    assert gserver.system_allocator(on, platform="linux", command_line=True)  # the default: the C heap
+    assert gserver.system_allocator({"CAPTURABILITY_GUI_MALLOC": "1"}, platform="linux", command_line=True)
+    assert not gserver.system_allocator({"CAPTURABILITY_GUI_MALLOC": "0"}, platform="linux", command_line=True)
     assert not gserver.system_allocator(on, platform="darwin", command_line=True)
     assert not gserver.system_allocator({**on, "PYTHONMALLOC": "pymalloc"}, platform="linux", command_line=True)
     if sys.platform != "linux":
         pytest.skip("the restart is for glibc's malloc_trim (Linux)")
-    for extra, expected in ((on, "PYTHONMALLOC=malloc"), ({}, "pymalloc")):
+    for extra, expected in ((on, "PYTHONMALLOC=malloc"), ({"CAPTURABILITY_GUI_MALLOC": "0"}, "pymalloc")):
         saved = {k: os.environ.get(k) for k in ("CAPTURABILITY_GUI_MALLOC", "PYTHONMALLOC")}
         for k in saved:
             os.environ.pop(k, None)
@@ -217,8 +219,7 @@ def test_command_line_server_restarts_with_the_system_allocator_on_request() -> 
 def test_the_restart_keeps_the_command() -> None:
     """The restarted process runs the same command line (arguments and all) and prints its URL once."""
     exe = [sys.executable, "-m", "capturability.cli", "gui", "--no-browser", "--port", "0", "--json"]
-    env = {k: v for k, v in os.environ.items() if k != "PYTHONMALLOC"}
-    env["CAPTURABILITY_GUI_MALLOC"] = "1"
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONMALLOC", "CAPTURABILITY_GUI_MALLOC")}
     proc = subprocess.Popen(exe, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     try:
         assert proc.stdout is not None

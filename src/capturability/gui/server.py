@@ -28,13 +28,14 @@ memory stays in the process: a session allocates some 3.5 MB of small Python obj
 messages), which fill 1 MiB arenas that go back to the system only when *every* object in them is freed, and a
 few hundred long-lived objects allocated meanwhile (interpreter and library caches, ``abc`` caches, timers) sit
 in many of them: 3,300-3,900 empty 16 KiB pools (54-64 MB) stayed in 53-64 partly used arenas, and the resident
-memory 50-60 MB above its level before the sessions (reused by the next sessions: no growth from round to
-round). ``CAPTURABILITY_GUI_MALLOC=1`` makes the command line's server start itself again once with
-``PYTHONMALLOC=malloc`` (:func:`system_allocator`): Python's objects then live in the C heap, which
-:func:`capturability.gui.app.release_memory` trims page by page after sessions close (8 MB stay instead of
-50-60), but interactions are slower (p50 66-71 ms instead of 38 ms, bursts of 10 pushes 560-600 ms instead of
-275 ms, 10-15 % more CPU per animation frame), so it is not the default. An allocator the user chose
-(``PYTHONMALLOC`` set) is kept.
+memory 50-60 MB above its level before the sessions, creeping up by a few MB per round (idle machine:
+263 -> 333 MB open -> 320 after close; round 2: 332 -> 327). So the command line's server starts itself again
+once with ``PYTHONMALLOC=malloc`` (:func:`system_allocator`): Python's objects then live in the C heap, which
+:func:`capturability.gui.app.release_memory` trims page by page after sessions close (idle machine: 267 -> 351 MB
+open -> 275 after close; round 2: 353 -> 276). It costs some speed (idle, one browser session with 19 others
+open, 5 animating: p95 66.6 ms instead of 50.5 ms, target 100; 68 % instead of 58 % of a core for the
+animations), so ``CAPTURABILITY_GUI_MALLOC=0`` keeps pymalloc. An allocator the user chose (``PYTHONMALLOC``
+set) is kept.
 """
 
 from __future__ import annotations
@@ -95,11 +96,11 @@ def system_allocator(environ: Any = None, *, platform: str | None = None, comman
     """Whether the server process should start again with ``PYTHONMALLOC=malloc`` (see the module docstring).
 
     True for the command line's server on Linux (glibc: freed heap pages go back to the system with
-    ``malloc_trim``) when ``CAPTURABILITY_GUI_MALLOC=1``, unless ``PYTHONMALLOC`` is set already (by the user,
+    ``malloc_trim``) unless ``CAPTURABILITY_GUI_MALLOC=0`` or ``PYTHONMALLOC`` is set already (by the user,
     or by the restart itself). Never for a server started inside another program (tests).
     """
     env = os.environ if environ is None else environ
-    if (platform or sys.platform) != "linux" or "PYTHONMALLOC" in env or env.get("CAPTURABILITY_GUI_MALLOC", "") != "1":
+    if (platform or sys.platform) != "linux" or "PYTHONMALLOC" in env or env.get("CAPTURABILITY_GUI_MALLOC", "1") == "0":
         return False
     return _command_line_process() if command_line is None else command_line
 
