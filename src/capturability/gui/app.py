@@ -211,6 +211,13 @@ class _FloatInput(pn.widgets.FloatInput):
     _debounce = 0
 
 
+class _RadioButtonGroup(pn.widgets.RadioButtonGroup):
+    """A button group whose choice reaches the server at once: a plot click right after switching the click mode
+    must find the new mode (Panel debounces widget changes by 50 ms)."""
+
+    _debounce = 0
+
+
 class _Text:
     """A Bokeh ``Div`` whose text is set directly: one cheap property change per update.
 
@@ -352,6 +359,7 @@ class ExplorerApp:
         self.running = False
         self.doc: Any = pn.state.curdoc if (pn.state.curdoc is not None and pn.state.curdoc.session_context is not None) else None
         self._pending: dict[str, bool] | None = None  # a redraw waiting for the next tick (coalesced)
+        self._error_again: str | None = None  # an error message to send again once Panel releases the document
         self._t_req = self._t_flush = 0.0  # epoch s: the first input of the pending redraw, its start (timing mode)
         self._in_flight: collections.deque[tuple[int, float]] = collections.deque()  # animation frames not drawn yet
         self.redraws = 0
@@ -493,7 +501,7 @@ class ExplorerApp:
         self.w_speed.param.watch(self._guard(lambda e: self._set_option("speed", float(e.new))), "value")
         self.w_clock = _Text("", width=270, height=22)
 
-        self.w_mode = pn.widgets.RadioButtonGroup(
+        self.w_mode = _RadioButtonGroup(
             css_classes=["cap-mode"],
             name="click sets",
             options=["step", "CoP", "stone", "polygon"],
@@ -504,7 +512,7 @@ class ExplorerApp:
         )
         # no start/end bounds on the number fields: the browser would silently put back the old value;
         # the server refuses a bad value with a message instead (see _checked_field)
-        self.w_stone_size = pn.widgets.FloatInput(
+        self.w_stone_size = _FloatInput(
             css_classes=["cap-stone-size"], name="stone size (m)", value=round(0.25 * ex.model.l_max, 4), step=0.01, width=130
         )
         self._last_valid: dict[str, float] = {"stone size": round(0.25 * ex.model.l_max, 4)}
@@ -572,7 +580,7 @@ class ExplorerApp:
             css_classes=["cap-use-stones"], name="clip regions to stepping stones", value=ex.options.use_footholds
         )
         self.w_use_stones.param.watch(self._guard(lambda e: self._set_option("use_footholds", bool(e.new))), "value")
-        self.w_stones_all = pn.widgets.RadioButtonGroup(
+        self.w_stones_all = _RadioButtonGroup(
             css_classes=["cap-stones-constrain"], options=["next step only", "every step"], button_type="default",
             value="every step" if ex.options.stones_every_step else "next step only", width=260)
         self.w_stones_all.param.watch(
@@ -687,6 +695,39 @@ class ExplorerApp:
         return f'<span id="model-name" data-kind="{ex.kind}">model: <b>{html.escape(MODEL_LABELS[ex.kind])}</b></span>'
 
     def _show_error(self, msg: str) -> None:
+        try:
+            self.w_error.set(msg, "danger")
+        except RuntimeError:
+            # Panel ran this widget callback as a task outside the document lock (a click that arrives while
+            # the session is busy with the one before, e.g. 'Close polygon' right after a mode switch): Bokeh
+            # refuses the change; set it again under the lock
+            self._error_again = msg
+            from tornado.ioloop import IOLoop
+
+            IOLoop.current().add_callback(self._resend_error)
+
+    async def _resend_error(self) -> None:
+        ctx = self.doc.session_context if self.doc is not None else None
+        if ctx is None or self._error_again is None:
+            return
+        if self.doc.callbacks.hold_value is not None:
+            from tornado.ioloop import IOLoop
+
+            IOLoop.current().call_later(0.002, self._resend_error)
+            return
+        try:
+            await ctx.with_locked_document(lambda _doc: self._resend_error_now())
+        except Exception as exc:  # the session ended meanwhile
+            LOG.debug("explorer: error message dropped (%s)", type(exc).__name__)
+
+    def _resend_error_now(self) -> None:
+        msg, self._error_again = self._error_again, None
+        if msg is None:
+            return
+        div = self.w_error.div
+        self.w_error.kind = ""  # the refused assignment may have been half made: make every property again
+        div.visible = False
+        div.text = ""
         self.w_error.set(msg, "danger")
 
     def _do(self, fn: Any) -> None:
