@@ -707,18 +707,8 @@ class ExplorerApp:
             IOLoop.current().add_callback(self._resend_error)
 
     async def _resend_error(self) -> None:
-        ctx = self.doc.session_context if self.doc is not None else None
-        if ctx is None or self._error_again is None:
-            return
-        if self.doc.callbacks.hold_value is not None:
-            from tornado.ioloop import IOLoop
-
-            IOLoop.current().call_later(0.002, self._resend_error)
-            return
-        try:
-            await ctx.with_locked_document(lambda _doc: self._resend_error_now())
-        except Exception as exc:  # the session ended meanwhile
-            LOG.debug("explorer: error message dropped (%s)", type(exc).__name__)
+        if self._error_again is not None:
+            await self._when_released(self._resend_error_now, "error message")
 
     def _resend_error_now(self) -> None:
         msg, self._error_again = self._error_again, None
@@ -1085,21 +1075,34 @@ class ExplorerApp:
         IOLoop.current().add_callback(self._flush_locked)
 
     async def _flush_locked(self) -> None:
-        ctx = self.doc.session_context if self.doc is not None else None
-        if ctx is None or self._pending is None:
-            return
-        if self.doc.callbacks.hold_value is not None:
-            # Panel is between the steps of a widget event and holds the document; changes made now could be
-            # dropped with its held events: come back in a moment
-            from tornado.ioloop import IOLoop
+        if self._pending is not None:
+            await self._when_released(self._flush, "redraw", on_drop=self._drop_pending)
 
-            IOLoop.current().call_later(0.002, self._flush_locked)
-            return
+    def _drop_pending(self) -> None:
+        self._pending = None
+
+    async def _when_released(self, fn: Any, what: str, on_drop: Any = None) -> None:
+        """Run ``fn()`` under the session's document lock, once Panel no longer holds the document.
+
+        While Panel is between the steps of a widget event it holds the document, and changes made then
+        could be dropped with its held events: come back every 2 ms until it lets go. Nothing is run when the
+        session has ended; when it ends during the call, ``on_drop()`` is called instead.
+        """
+        import asyncio
+
+        while True:
+            ctx = self.doc.session_context if self.doc is not None else None
+            if ctx is None:
+                return
+            if self.doc.callbacks.hold_value is None:
+                break
+            await asyncio.sleep(0.002)
         try:
-            await ctx.with_locked_document(lambda _doc: self._flush())
+            await ctx.with_locked_document(lambda _doc: fn())
         except Exception as exc:  # the session ended meanwhile
-            LOG.debug("explorer: redraw dropped (%s)", type(exc).__name__)
-            self._pending = None
+            LOG.debug("explorer: %s dropped (%s)", what, type(exc).__name__)
+            if on_drop is not None:
+                on_drop()
 
     def _flush(self) -> None:
         want, self._pending = self._pending, None
