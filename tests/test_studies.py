@@ -416,6 +416,39 @@ def test_drain_raises_what_the_worker_check_raised(monkeypatch: pytest.MonkeyPat
         assert not seen and fut.cancelled()
 
 
+def test_send_promptly_lets_the_next_graph_leave_before_the_batch_window_ends() -> None:
+    """engine.send_promptly clears the deadline of the client's batched stream to the scheduler, so that the graph
+    submitted next leaves at once. Dask's window is 10 ms; here it is stretched to 3 s (on the client's loop) so that
+    waiting for it or not is told apart without a benchmark: without send_promptly the second task's result comes
+    after the rest of the 3 s window (the control, which shows the test can fail), with it well before."""
+    from distributed import Client
+
+    from capturability.studies.engine import local_cluster, send_promptly
+
+    assert send_promptly(object()) is False  # not a Dask client (or a Dask without the attribute): nothing changed
+    window = 3.0
+    with local_cluster(1, processes=False, protocol="tcp") as cluster, Client(cluster, set_as_default=False) as client:
+        comm = client.scheduler_comm
+        assert hasattr(comm, "next_deadline") and hasattr(comm, "interval")  # the Dask internals send_promptly uses
+        client.sync(lambda: _set_interval(comm, window))
+
+        def waited(prompt: bool) -> float:
+            assert client.submit(abs, -1, pure=False).result(timeout=30) == 1  # a batch leaves: a new window opens
+            if prompt:
+                assert send_promptly(client) is True
+            t0 = time.monotonic()
+            assert client.submit(abs, -2, pure=False).result(timeout=30) == 2
+            return time.monotonic() - t0
+
+        slow, fast = waited(False), waited(True)
+    assert slow > 0.5 * window, slow  # the control: the graph waited for the window
+    assert fast < 0.5 * window, fast
+
+
+async def _set_interval(comm: Any, seconds: float) -> None:
+    comm.interval = seconds
+
+
 def test_a_worker_that_cannot_see_the_study_dir_sends_the_file(serial: dict[str, pd.DataFrame], cluster8: str,
                                                                 tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """Workers that do not read the client's token in the study directory (a remote cluster without a shared

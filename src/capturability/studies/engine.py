@@ -47,7 +47,7 @@ from .spec import StudySpec, load_spec
 from .storage import StudyDir, package_version, spec_hash
 
 __all__ = ["SchedulerUnreachableError", "StudyFailedError", "StudyReport", "dask_client", "drain", "local_cluster",
-           "probe_scheduler", "run_study", "share_token_path", "tune_malloc"]
+           "probe_scheduler", "run_study", "send_promptly", "share_token_path", "tune_malloc"]
 
 ENV_SCHEDULER = "DASK_SCHEDULER_ADDRESS"
 MAX_WORKERS = 512
@@ -488,6 +488,34 @@ def local_cluster(n_workers: int, **kwargs: Any) -> Any:
         return LocalCluster(n_workers=n_workers, **opts)
 
 
+def send_promptly(client: Any) -> bool:
+    """Let the client's next message to the scheduler leave at once instead of up to 10 ms later.
+
+    A :class:`distributed.Client` sends its messages to the scheduler in batches, at most one
+    batch per 10 ms (``BatchedSend(interval="10ms")``, not configurable). Connecting sends a
+    batch (the client's topic subscriptions), so a graph submitted right after the connection
+    waited for the rest of that window: the first chunk of a study started 18 ms after
+    :func:`run_study` was called, 8 ms with this (``bench/studies.py``, 10^6-cell basin
+    chunks), on every run and for every worker count alike. Only the deadline of the next
+    batch is cleared, on the client's event loop before the messages that follow (callbacks
+    run in order); later messages are batched as usual.
+
+    Uses the ``scheduler_comm.next_deadline`` attribute of Dask's batched stream; where a
+    Dask version does not have it, nothing is changed (the study is only 10 ms slower) and
+    False is returned. ``tests/test_studies.py`` checks that the installed Dask has it.
+    """
+    comm = getattr(client, "scheduler_comm", None)
+    loop = getattr(client, "loop", None)
+    if comm is None or loop is None or not hasattr(comm, "next_deadline"):
+        return False
+
+    def clear() -> None:
+        comm.next_deadline = None
+
+    loop.add_callback(clear)
+    return True
+
+
 def _deaths(client: Any, keys: dict[str, int]) -> list[str]:
     """Lines for the workers that left unexpectedly while processing chunks of this study."""
     out: list[str] = []
@@ -594,7 +622,9 @@ def run_study(spec: StudySpec | str | os.PathLike[str], out: str | os.PathLike[s
             t1 = time.perf_counter()
             tag = spec_hash(spec)[:12]
             keys = {f"study-{tag}-chunk-{i:06d}": i for i in todo}
-            # one graph for all chunks (one message to the scheduler, the spec serialised once), not a submit each
+            # one graph for all chunks (one message to the scheduler, the spec serialised once), not a submit each,
+            # sent at once rather than in the client's next 10 ms batch window (send_promptly)
+            send_promptly(client)
             futures = client.map(_chunk_task, [spec] * len(todo), todo, key=list(keys), retries=retries, pure=False,
                                  crash_marker=marker, out=str(store.path.resolve()), token=token, version=version)
 
