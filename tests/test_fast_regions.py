@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from shapely.geometry import Point, Polygon
+from shapely.geometry import MultiPoint, Point, Polygon
 
 import capturability as cap
 from capturability import regions as rg
@@ -401,3 +401,97 @@ def test_polygon_inside_the_step_circle_at_every_level_steiner(n: int) -> None:
     area = 0.5 * n * 0.2**2 * math.sin(2.0 * math.pi / n)
     perimeter = n * 2.0 * 0.2 * math.sin(math.pi / n)
     np.testing.assert_allclose(out, area + perimeter * r + math.pi * r**2, rtol=0, atol=1e-14)
+
+
+def _near_cases(model: cap.GaitModel, rng: np.random.Generator, n: int) -> list[tuple[np.ndarray, np.ndarray, float, float]]:
+    """Effective ICPs (ankle at the origin, foot rotated by a random yaw), k and lunge radius: random ones about the
+    foot (narrow and wide cones of lines of sight), just outside its edges (cones near a half-plane: the fan by
+    angles), on the line of an edge beyond a vertex (two vertices on an edge of the cone, so that an edge of region A
+    is parallel to it), far away (a needle cone); k 0, 1e-9 or from 1e-3 to 5."""
+    foot = model.foot_or_none
+    assert foot is not None
+    v = foot.vertices
+    size = float(np.ptp(v, axis=0).max())
+    radii = [0.0] + ([float(model.lunge_offset_max)] if model.has_reaction_mass else [])
+    cases = []
+    for i in range(n):
+        yaw = rng.uniform(-math.pi, math.pi)
+        c, s = math.cos(yaw), math.sin(yaw)
+        rot = np.array([[c, -s], [s, c]])
+        feet = np.ascontiguousarray(v @ rot.T)
+        kind = i % 4
+        j = int(rng.integers(len(v)))
+        a, b = feet[j], feet[(j + 1) % len(v)]
+        e = (b - a) / np.linalg.norm(b - a)
+        out = np.array([e[1], -e[0]])  # outward normal of a CCW polygon's edge
+        if kind == 0:
+            xi = rng.normal(0, 1.5 * model.l_max, 2)
+        elif kind == 1:
+            xi = a + rng.uniform(0.05, 0.95) * (b - a) + size * 10.0 ** rng.uniform(-6, -0.5) * out
+        elif kind == 2:
+            xi = b + size * 10.0 ** rng.uniform(-3, 1) * e  # beyond vertex b on the edge's line
+        else:
+            xi = 10.0 ** rng.uniform(0.5, 2) * model.l_max * np.array([c, s])
+        k = float(rng.choice([0.0, 1e-9, 10.0 ** rng.uniform(-3, math.log10(5.0))]))
+        cases.append((np.ascontiguousarray(xi), feet, k, float(rng.choice(radii))))
+    return cases
+
+
+def _definition_areas(model: cap.GaitModel, xi: np.ndarray, feet: np.ndarray, k: float, radius: float,
+                      rhos: np.ndarray) -> np.ndarray:
+    """Areas of (W ⊕ disk(rho)) ∩ disk(0, l_max) by the definitions, with shapely (ankle at the origin): region
+    A = (1 + k) xi - k F; the cone of lines of sight from the foot's vertices through the lunge disk about xi (the
+    tangents to it), by angles about the direction from the foot's mean to xi; W the convex hull of A plus a fan of
+    400 directions of that cone, 50 m long (the step disk is about 1 m); the offset and the disk 2048-gons."""
+    base = math.atan2(xi[1] - feet[:, 1].mean(), xi[0] - feet[:, 0].mean())
+    angs = []
+    for f in feet:
+        w = xi - f
+        a = math.atan2(w[1], w[0])
+        half = math.asin(min(radius / float(np.linalg.norm(w)), 1.0)) if radius > 0 else 0.0
+        angs += [(a + sg * half - base + math.pi) % (2 * math.pi) - math.pi for sg in (-1.0, 1.0)]
+    fan = [np.zeros(2)] + [50.0 * np.array([math.cos(t), math.sin(t)]) for t in base + np.linspace(min(angs), max(angs), 400)]
+    region_a = (1.0 + k) * xi - k * feet
+    w_def = MultiPoint([a + f for a in region_a for f in fan]).convex_hull
+    disk = Point(0.0, 0.0).buffer(model.l_max, quad_segs=512)
+    return np.array([w_def.buffer(float(r), quad_segs=512).intersection(disk).area for r in rhos])
+
+
+@pytest.mark.parametrize("model", [m for m in MODELS if m.has_foot], ids=[i for m, i in zip(MODELS, IDS, strict=True) if m.has_foot])
+def test_near_wedge_areas_equal_the_definitions(model: cap.GaitModel) -> None:
+    """The margins' kernel builds only the near part of the wedge W = A ⊕ fan (``_fast._near_wedge``: the chain of
+    region A next to the cone's apex and four far points). Its exact areas, offset by every level's rho and clipped
+    to the step disk, against the definitions (:func:`_definition_areas`, shapely; tessellation error ~1e-6 of the
+    disk) on the edge classes of :func:`_near_cases`. Among them, ICPs on the line of a foot edge with k = 1e-9
+    (a step allowed 0.3 ns from now): region A is 1e-9 of the foot, and one of its edges is parallel to the cone's
+    edge. There the wedge built whole (``near=False``: edges merged by angle, vertices by running sums) has near
+    vertices off by the round-off of the far ones, and its areas were wrong by up to 2 m² in 19 of 1,440 such
+    cases (the numpy reference's too); this polygon's areas are those of the definitions. Most cases must take the
+    near path (else the test would check nothing)."""
+    from capturability import _fast, _fast_capture
+
+    n_values = model.capture_regions(cap.State(com=(0.0, 0.0), com_velocity=(0.3, 0.0))).n_values
+    _, offsets, q = _fast_capture.region_params(model, n_values)
+    l_max, z0 = model.l_max, model.z0
+    near_used = 0
+    cases = _near_cases(model, np.random.default_rng(5), 120)
+    cases += [c for c in _near_cases(model, np.random.default_rng(6), 480)[2::4] if c[2] == 1e-9]  # more on-line, tiny A
+    for xi, feet, k, radius in cases:
+        ankle = np.zeros(2)
+        whole = _fast._scratch(len(feet), len(offsets))
+        bufs = _fast._scratch(len(feet), len(offsets))
+        plane, w, delta = _fast._prepare(xi, radius, ankle, feet, k, z0, q[_fast.Q_WINDOW], q[_fast.Q_TOLB], whole[0], False)
+        plane_p, p, delta_p = _fast._prepare(xi, radius, ankle, feet, k, z0, q[_fast.Q_WINDOW], q[_fast.Q_TOLB], bufs[0], True)
+        assert plane == plane_p and delta == delta_p
+        if plane:
+            continue
+        p = np.array(p)
+        if len(p) != len(w) or not np.array_equal(p, np.array(w)):
+            near_used += 1
+        rhos = np.ascontiguousarray(delta + offsets)
+        out = np.empty(len(rhos))
+        pt, scale = _fast._trim(p, l_max + float(rhos.max()), bufs[1][5])
+        _fast._areas(np.ascontiguousarray(pt), rhos, l_max, max(l_max, scale), bufs[1], out)
+        want = _definition_areas(model, xi, feet, k, radius, rhos)
+        assert np.max(np.abs(out - want)) <= 2e-5 * math.pi * l_max**2, (xi, k, radius, out, want)
+    assert near_used >= 0.5 * len(cases), near_used

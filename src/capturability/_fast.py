@@ -887,7 +887,7 @@ def _one(xi: np.ndarray, radius: float, ankle: np.ndarray, foot: np.ndarray, k: 
          offsets: np.ndarray, window: float, tol_b: float,
          bufs: tuple[Bufs, Bufs], out: np.ndarray) -> None:
     """Margins (L,) of one state from the kernel inputs into ``out``; ``bufs`` from :func:`_scratch`."""
-    plane, w, delta = _prepare(xi, radius, ankle, foot, k, z0, window, tol_b, bufs[0])
+    plane, w, delta = _prepare(xi, radius, ankle, foot, k, z0, window, tol_b, bufs[0], True)
     L = offsets.shape[0]
     if plane:  # region C is the whole plane
         for i in range(L):
@@ -904,7 +904,7 @@ def _one(xi: np.ndarray, radius: float, ankle: np.ndarray, foot: np.ndarray, k: 
 
 @njit(cache=True, inline="always")
 def _prepare(xi: np.ndarray, radius: float, ankle: np.ndarray, foot: np.ndarray, k: float, z0: float,
-             window: float, tol_b: float, bufs: Bufs
+             window: float, tol_b: float, bufs: Bufs, near: bool = False
              ) -> tuple[bool, np.ndarray, float]:
     """Whether region C is the whole plane; else the wedge W relative to the ankle (a view of the scratch
     buffer ``bufs[2]``, see :func:`_scratch`) and the lunge reach delta (region C = W ⊕ disk(delta)),
@@ -1004,17 +1004,109 @@ def _prepare(xi: np.ndarray, radius: float, ankle: np.ndarray, foot: np.ndarray,
                 a_0 = math.atan2(-(foot[jn, 1] - foot[jb, 1]), -(foot[jn, 0] - foot[jb, 0]))
                 phi_0 = math.pi
     delta = radius * (1.0 + k)
+    near = near and mode == 0 and n >= 3
+    fan = bufs[1]
+    if near:  # the cone's directions first (a fan of unit length, scaled below): the near wedge's vertices
+        _fan_generic(fan, cx, cy, radius, foot, 1.0)
     reach2 = 0.0  # the largest squared distance (one square root: the same number as the largest distance)
     a = bufs[0]  # region A for _wedge, in the same pass
+    ip = iq = i2 = i3 = 0  # near: the vertices of A supporting the cone's edges and directions (near_wedge)
+    b1 = b2 = b3 = b4 = 0.0
     for i in range(n):
         a[i, 0] = (1.0 + k) * cx - k * foot[i, 0]
         a[i, 1] = (1.0 + k) * cy - k * foot[i, 1]
         ax = a[i, 0] - ankle[0]
         ay = a[i, 1] - ankle[1]
         reach2 = max(reach2, ax * ax + ay * ay)
+        if near:
+            s1 = fan[1, 1] * ax - fan[1, 0] * ay  # right normal of the first edge of the cone
+            s2 = fan[2, 0] * ax + fan[2, 1] * ay
+            s3 = fan[3, 0] * ax + fan[3, 1] * ay
+            s4 = fan[4, 0] * ay - fan[4, 1] * ax  # left normal of its last edge
+            if i == 0 or s1 > b1:
+                b1 = s1
+                ip = i
+            if i == 0 or s2 > b2:
+                b2 = s2
+                i2 = i
+            if i == 0 or s3 > b3:
+                b3 = s3
+                i3 = i
+            if i == 0 or s4 > b4:
+                b4 = s4
+                iq = i
     reach = math.sqrt(reach2) + delta
-    w = _wedge(cx, cy, radius, foot, k, window + 2.0 * reach + z0, mode, a_0, phi_0, bufs, ankle[0], ankle[1])
+    length = window + 2.0 * reach + z0
+    if near and ip != iq:
+        w = _near_wedge(a, fan, length, ip, i2, i3, iq, ankle, bufs[2])
+        if w.shape[0] > 0:
+            return False, w, delta
+    w = _wedge(cx, cy, radius, foot, k, length, mode, a_0, phi_0, bufs, ankle[0], ankle[1])
     return False, w, delta
+
+
+@njit(cache=True)
+def _near_wedge(a: np.ndarray, fan: np.ndarray, length: float, ip: int, i2: int, i3: int, iq: int, ankle: np.ndarray,
+                out: np.ndarray) -> np.ndarray:
+    """The part of the wedge W = A ⊕ fan (:func:`_wedge`, a cone of lines of sight) that the areas see, relative to
+    the ankle: a view of ``out``.
+
+    ``fan`` is the cone's fan of unit length (:func:`_fan_generic`; its vertices v_1 … v_4 are scaled by ``length``),
+    ``ip`` / ``iq`` the vertices of region A supporting the cone's first and last edges (A lies on their left), ``i2``
+    / ``i3`` those farthest in the directions of v_2 and v_3. The polygon is the chain of A from ``iq`` to ``ip``
+    (counter-clockwise: the vertices of W next to the cone's apex), then A_ip + v_1, A_i2 + v_2, A_i3 + v_3,
+    A_iq + v_4: boundary points of W, in its order, so a convex polygon P' inside W. What W has beyond P' lies,
+    between two consecutive far points, in A ⊕ [v_j, v_j+1]; the fan's far chords are tangent to the circle of
+    radius ``length`` about the apex, so every such point is farther than length - max|A - ankle| (m) from the ankle,
+    more than the largest rho plus l_max (the window of :func:`_prepare`, by z0 at least): P' ⊕ disk(rho) and
+    W ⊕ disk(rho) meet the step disk alike, and their areas there are equal. The chain of A beyond the cone (up to
+    n - 2 vertices far out, which :func:`_trim` would then remove) is never built.
+
+    The supporting vertices come from rounded dot products: where two of them nearly tie (region A tiny, k ~ 1e-9,
+    or an edge of A nearly parallel to the cone's edge), the polygon could turn the wrong way by ~1e-7 rad, which
+    :func:`_areas` would take for a vertex arc of half a turn. So every turn of the polygon but those inside A's
+    chain (A's own) is checked; an empty view (no polygon) is returned when one goes clockwise or the four far
+    points are not in A's order between ``ip`` and ``iq``, and :func:`_prepare` then builds the whole wedge as
+    :func:`_wedge` does (whose edges are sorted by angle: convex by construction)."""
+    n = a.shape[0]
+    # the far points' vertices in A's counter-clockwise order from ip to iq (ties could swap them)
+    r2 = i2 - ip if i2 >= ip else i2 - ip + n
+    r3 = i3 - ip if i3 >= ip else i3 - ip + n
+    rq = iq - ip if iq >= ip else iq - ip + n
+    if not r2 <= r3 <= rq:
+        return out[:0]
+    ox = ankle[0]
+    oy = ankle[1]
+    c = 0
+    j = iq
+    while True:
+        out[c, 0] = a[j, 0] - ox
+        out[c, 1] = a[j, 1] - oy
+        c += 1
+        if j == ip:
+            break
+        j = j + 1 if j + 1 < n else 0
+    h = c  # the chain of A: out[:h], at least two vertices (ip != iq)
+    for t in range(4):
+        i = ip if t == 0 else (i2 if t == 1 else (i3 if t == 2 else iq))
+        x = (a[i, 0] - ox) + length * fan[t + 1, 0]
+        y = (a[i, 1] - oy) + length * fan[t + 1, 1]
+        if x == out[c - 1, 0] and y == out[c - 1, 1]:
+            continue  # a cone of zero width: v_2 = v_3
+        out[c, 0] = x
+        out[c, 1] = y
+        c += 1
+    for t in range(h - 1, c + 1):  # the turns at out[h - 1] (the chain's end) ... out[c] = out[0] (its start)
+        t0 = t - 1
+        t1 = t if t < c else t - c
+        t2 = t + 1 if t + 1 < c else t + 1 - c
+        ux = out[t1, 0] - out[t0, 0]
+        uy = out[t1, 1] - out[t0, 1]
+        vx = out[t2, 0] - out[t1, 0]
+        vy = out[t2, 1] - out[t1, 1]
+        if ux * vy - uy * vx < 0.0:
+            return out[:0]
+    return out[:c]
 
 
 # -- raw-field entry points: validation and the model-only constants stay in Python, done once ----------
