@@ -495,3 +495,39 @@ def test_near_wedge_areas_equal_the_definitions(model: cap.GaitModel) -> None:
         want = _definition_areas(model, xi, feet, k, radius, rhos)
         assert np.max(np.abs(out - want)) <= 2e-5 * math.pi * l_max**2, (xi, k, radius, out, want)
     assert near_used >= 0.5 * len(cases), near_used
+
+
+@pytest.mark.parametrize("model", [m for m in MODELS if m.has_foot], ids=[i for m, i in zip(MODELS, IDS, strict=True) if m.has_foot])
+def test_icp_on_an_edge_line_with_a_step_just_allowed_equals_the_definitions(model: cap.GaitModel) -> None:
+    """States whose effective ICP lies on the line of a foot edge beyond its vertex, 0.3 ns before the step is
+    allowed (k = 1e-9: region A is 1e-9 of the foot, one of its edges parallel to the cone's). The numpy reference
+    (its Minkowski sum summed the edges one after another) and the compiled path (the whole wedge, as the display
+    polygons use it) gave margins off by up to 2 m², not nested, in 19 of 1,440 such cases; margins (reference and
+    compiled) and the display polygons now equal the definitions (:func:`_definition_areas`)."""
+    rng = np.random.default_rng(8)
+    cases = [c for c in _near_cases(model, rng, 160)[2::4]]  # kind 2: on the line of an edge beyond a vertex
+    v = model.foot_or_none.vertices  # type: ignore[union-attr]
+    com, yaw = [], []
+    for xi, feet, _, _ in cases:
+        com.append(xi)
+        yaw.append(math.atan2(feet[0, 1], feet[0, 0]) - math.atan2(v[0, 1], v[0, 0]))
+    tss = model.dt_step - math.log1p(1e-9) / model.omega0
+    k = math.expm1(model.omega0 * (model.dt_step - tss))
+    lunge = cap.Lunge.used() if model.has_reaction_mass else cap.Lunge.available()
+    s = cap.State(com=np.array(com), com_velocity=np.zeros((len(com), 2)), ankle=np.zeros((len(com), 2)),
+                  foot_yaw=np.array(yaw), time_since_step=np.full(len(com), tss), lunge=lunge)
+    regions = model.capture_regions(s)
+    ref = numpy_margins(model, s, 4)
+    n_values = regions.n_values
+    offsets = np.array([model._d_no_lunge(n - 1) for n in n_values])
+    tol = 2e-5 * math.pi * model.l_max**2
+    for i, (xi, feet, _, _) in enumerate(cases):
+        want = _definition_areas(model, xi, feet, k, 0.0, offsets)
+        assert np.max(np.abs(ref[i] - want)) <= tol, (i, ref[i], want)
+        assert np.max(np.abs(regions.margins[i] - want)) <= tol, (i, regions.margins[i], want)
+    for i in range(0, len(cases), 5):  # the display polygons (compiled and numpy): their areas, to the chord tolerance
+        one = model.capture_regions(s[i])
+        want = _definition_areas(model, cases[i][0], cases[i][1], k, 0.0, offsets)
+        for j, n in enumerate(n_values):
+            assert abs(one[n].area - want[j]) <= tol + one[n].length * one.chord_tol * 1.000001, (i, n)
+        _polygons_equal(model, s[i])

@@ -300,10 +300,8 @@ def _sum(a: np.ndarray, fan: np.ndarray, work: np.ndarray, ints: np.ndarray, out
         return out[:n]
     ia = tail[sa]
     iq = tail[na + sf]
-    px = a[ia, 0] + fan[iq, 0]
-    py = a[ia, 1] + fan[iq, 1]
-    out[0, 0] = px - ox
-    out[0, 1] = py - oy
+    out[0, 0] = (a[ia, 0] + fan[iq, 0]) - ox
+    out[0, 1] = (a[ia, 1] + fan[iq, 1]) - oy
     i = 0
     j = 0
     for s in range(na + nf - 1):
@@ -311,15 +309,16 @@ def _sum(a: np.ndarray, fan: np.ndarray, work: np.ndarray, ints: np.ndarray, out
         ef = sf + j if sf + j < nf else sf + j - nf
         if j == nf or (i < na and (ang[ea] < ang[na + ef] or (ang[ea] == ang[na + ef]
                                                               and ex[ea] * ey[na + ef] - ey[ea] * ex[na + ef] >= 0.0))):
-            e = ea
+            ia = tail[ea] + 1 if tail[ea] + 1 < n else 0  # the head of the edge (zero-length edges: the same point)
             i += 1
         else:
-            e = na + ef
+            iq = tail[na + ef] + 1 if tail[na + ef] + 1 < m else 0
             j += 1
-        px += ex[e]
-        py += ey[e]
-        out[s + 1, 0] = px - ox
-        out[s + 1, 1] = py - oy
+        # each vertex as the sum of its two vertices, not a running sum of the edges: a running sum carries the
+        # round-off of the far vertices (~1e-16 of the fan's length) back to the vertices next to the apex, which
+        # turned the wrong way where region A is tiny (k ~ 1e-9; test_near_wedge_areas_equal_the_definitions)
+        out[s + 1, 0] = (a[ia, 0] + fan[iq, 0]) - ox
+        out[s + 1, 1] = (a[ia, 1] + fan[iq, 1]) - oy
     return out[:na + nf]
 
 

@@ -24,12 +24,17 @@ def _cyclic_start(ang: np.ndarray, zero: np.ndarray) -> np.ndarray:
     largest drop. Not the least angle: a tie between the first and the last edge (the fan of a
     half-plane, whose closing edge is parallel to its first) would then start the walk in the
     middle of the run and shift the sum. A zero-length edge takes its predecessor's angle."""
+    return _cyclic(ang, zero)[0]
+
+
+def _cyclic(ang: np.ndarray, zero: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_cyclic_start` and the angles with those of zero-length edges replaced by their predecessors'."""
     ang = ang.copy()
     for _ in range(2):  # zero-length edges take the angle of the previous edge (cyclically)
         for i in range(ang.shape[-1]):
             ang[:, i] = np.where(zero[:, i], ang[:, i - 1], ang[:, i])
     drop = np.roll(ang, 1, axis=-1) - ang
-    return np.argmax(drop, axis=-1)  # type: ignore[no-any-return]
+    return np.argmax(drop, axis=-1), ang
 
 
 def minkowski_sum(p: np.ndarray, q: np.ndarray) -> np.ndarray:
@@ -46,15 +51,21 @@ def minkowski_sum(p: np.ndarray, q: np.ndarray) -> np.ndarray:
     eq = np.roll(q, -1, axis=-2) - q
     ap = np.mod(np.arctan2(ep[..., 1], ep[..., 0]), TWO_PI)
     aq = np.mod(np.arctan2(eq[..., 1], eq[..., 0]), TWO_PI)
-    ip = _cyclic_start(ap, ~np.any(ep != 0, axis=-1))
-    iq = _cyclic_start(aq, ~np.any(eq != 0, axis=-1))
-    bidx = np.arange(p.shape[0])
-    start = p[bidx, ip] + q[bidx, iq]
-    edges = np.concatenate([ep, eq], axis=-2)
-    ang = np.concatenate([ap, aq], axis=-1)
-    order = np.argsort(ang, axis=-1, kind="stable")
-    e_sorted = np.take_along_axis(edges, order[..., None], axis=-2)
-    pts = start[:, None, :] + np.cumsum(e_sorted, axis=-2)
+    ip, ap = _cyclic(ap, ~np.any(ep != 0, axis=-1))
+    iq, aq = _cyclic(aq, ~np.any(eq != 0, axis=-1))
+    n, m = p.shape[-2], q.shape[-2]
+    # edges by angle, ties by their place in their polygon's cycle from its start, so that each polygon's edges are
+    # taken in its cyclic order; a vertex is then the sum of the two current vertices, p[ip + (p edges taken)] +
+    # q[iq + (q edges taken)], not a running sum of the edges: a running sum carries the round-off of the far
+    # vertices (the fan is many metres long) back to those next to the apex, which turned the wrong way where p is
+    # tiny (region A of a state 1e-9 of a step time from its step, with an edge parallel to the cone's)
+    pos = np.concatenate([(np.arange(n) - ip[:, None]) % n, (np.arange(m) - iq[:, None]) % m], axis=-1)
+    order = np.lexsort((pos, np.concatenate([ap, aq], axis=-1)), axis=-1)
+    from_p = order < n
+    bidx = np.arange(p.shape[0])[:, None]
+    pi = (ip[:, None] + np.cumsum(from_p, axis=-1)) % n
+    qi = (iq[:, None] + np.cumsum(~from_p, axis=-1)) % m
+    pts = p[bidx, pi] + q[bidx, qi]
     return np.roll(pts, 1, axis=-2)
 
 
