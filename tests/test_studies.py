@@ -262,6 +262,7 @@ def test_results_identical_for_1_2_and_8_workers_and_in_process(serial: dict[str
             rep = studies.run_study(spec_from_dict(d), tmp_path / f"{name}{n}", scheduler=address)
             assert rep.workers == n and len(rep.computed) == rep.n_chunks
             assert rep.worker_writes == rep.n_chunks and rep.client_writes == 0  # they share tmp_path with us
+            assert rep.fetched == 0  # every result came as an event with its task's completion, none was fetched
             assert not list((tmp_path / f"{name}{n}" / "chunks").glob(".share-*"))  # the token file is removed
             _same(_table(tmp_path / f"{name}{n}"), serial[name])
             if name == "basin":  # the chunks were spread over the workers (25 chunks)
@@ -458,6 +459,7 @@ def test_a_worker_that_cannot_see_the_study_dir_sends_the_file(serial: dict[str,
     monkeypatch.setattr(engine, "_sees_study_dir", lambda out, token: False)
     rep = studies.run_study(spec_from_dict(BASIN), tmp_path / "f", scheduler=cluster8)
     assert rep.client_writes == rep.n_chunks and rep.worker_writes == 0 and not rep.failed
+    assert rep.fetched == rep.n_chunks  # the files came as results, fetched from the workers
     _same(_table(tmp_path / "f"), serial["basin"])
 
 

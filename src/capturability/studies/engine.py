@@ -102,6 +102,9 @@ class StudyReport:
         Chunks whose file the worker wrote itself (it shares the study directory).
     client_writes : int
         Chunks whose file the worker sent to the client, which wrote it.
+    fetched : int
+        Results fetched from the workers (a round trip each); the others came as events
+        with the tasks' completions (:func:`_chunk_task`'s ``receipt_topic``).
     """
 
     out: Path
@@ -120,6 +123,7 @@ class StudyReport:
     write_time: float = 0.0
     worker_writes: int = 0
     client_writes: int = 0
+    fetched: int = 0
 
     def to_dict(self) -> dict[str, Any]:
         return {"out": str(self.out), "n_chunks": self.n_chunks, "computed": len(self.computed), "reused": self.reused,
@@ -128,7 +132,7 @@ class StudyReport:
                 "compute_time_s": self.compute_time, "startup_time_s": self.startup_time,
                 "workers_used": len(set(self.chunk_workers.values())), "cpu_time_s": self.cpu_time,
                 "write_time_s": self.write_time, "worker_writes": self.worker_writes,
-                "client_writes": self.client_writes}
+                "client_writes": self.client_writes, "fetched": self.fetched}
 
 
 SHARE_PREFIX = ".share-"
@@ -160,7 +164,7 @@ def _appears(path: Path, wait: float = 2.0) -> bool:
 
 
 def _chunk_task(spec: StudySpec, index: int, crash_marker: str | None = None, out: str | None = None,
-                token: str | None = None, version: str | None = None) -> dict[str, Any]:
+                token: str | None = None, version: str | None = None, receipt_topic: str | None = None) -> dict[str, Any]:
     """Run one chunk on a worker and store it; returns a small dict of what was done.
 
     The chunk file is written here when the worker reads ``token`` in the study directory
@@ -171,6 +175,11 @@ def _chunk_task(spec: StudySpec, index: int, crash_marker: str | None = None, ou
     ``rows``, ``seconds`` (computing), ``write_seconds`` (encoding and writing),
     ``cpu_seconds`` (CPU of both), ``version``, ``pid``, ``worker``.
 
+    ``receipt_topic``: on a Dask worker, a result without ``"data"`` is also sent to the
+    client as an event of that topic (with ``"index"``), on the streams the task's own
+    completion takes right after it, so that the client need not fetch the result
+    (:func:`run_study`).
+
     ``crash_marker`` (tests only): if the file does not exist yet, create it and kill this
     worker process, once, to exercise the engine's handling of dying workers.
     """
@@ -180,16 +189,18 @@ def _chunk_task(spec: StudySpec, index: int, crash_marker: str | None = None, ou
         with open(crash_marker, "x") as fh:
             fh.write(f"worker pid {os.getpid()} killed itself at chunk {index}\n")
         os._exit(17)
+    worker: Any = None
     try:
         from distributed import get_worker
 
-        where = str(get_worker().address)
+        worker = get_worker()
+        where = str(worker.address)
     except (ImportError, ValueError):  # not on a Dask worker
         where = "in-process"
     res: dict[str, Any] = {"version": package_version(), "pid": os.getpid(), "worker": where, "path": None,
                            "data": None}
     if version is not None and res["version"] != version:
-        return res
+        return _receipt(worker, receipt_topic, index, res)
     t0, c0 = time.perf_counter(), time.thread_time()
     table = run_chunk(spec, index)
     t1 = time.perf_counter()
@@ -205,6 +216,13 @@ def _chunk_task(spec: StudySpec, index: int, crash_marker: str | None = None, ou
         res["data"] = encode_chunk(spec, index, table, extra)
     res.update(rows=len(table), seconds=t1 - t0, write_seconds=time.perf_counter() - t1,
                cpu_seconds=time.thread_time() - c0)
+    return _receipt(worker, receipt_topic, index, res)
+
+
+def _receipt(worker: Any, topic: str | None, index: int, res: dict[str, Any]) -> dict[str, Any]:
+    """Send ``res`` (without encoded data) to the client as an event of ``topic`` too; returns ``res``."""
+    if worker is not None and topic is not None and res.get("data") is None:
+        worker.log_event(topic, {**res, "index": index})
     return res
 
 
@@ -312,16 +330,17 @@ def dask_client(scheduler: str | None, workers: int | None, connect_timeout: flo
 
 
 def drain(client: Any, futures: list[Any], on_done: Callable[[Any, Any], None], *, no_worker_timeout: float = 60.0,
-          check_interval: float = 1.0) -> bool:
+          check_interval: float = 1.0, with_results: bool = True) -> bool:
     """Hand each of ``futures`` to ``on_done(future, result)`` as it completes.
 
     A completed future is finished (``result`` is its result), erred (its task raised after
     its retries, or its worker died too often: ``future.exception()``) or cancelled;
-    ``on_done`` tells them apart by ``future.status``. The results are fetched from the
-    workers in the background as the tasks finish, many at once (``as_completed(...,
-    with_results=True)``), not one round trip after another in this thread: fetching them one
-    by one made the client the bottleneck of short tasks. This thread sleeps until a result
-    is there (no polling interval between a task's end and its hand-over). A watchdog thread
+    ``on_done`` tells them apart by ``future.status``. With ``with_results``, the results are
+    fetched from the workers in the background as the tasks finish, many at once
+    (``as_completed(..., with_results=True)``), not one round trip after another in this
+    thread: fetching them one by one made the client the bottleneck of short tasks
+    (:func:`run_study` has them sent as events instead and fetches none). This thread sleeps
+    until a future is done (no polling interval between a task's end and its hand-over). A watchdog thread
     checks every ``check_interval`` s that the cluster still has a worker, because a cluster
     that has lost every worker would make Dask wait forever; when it has had none for
     ``no_worker_timeout`` s, the remaining futures are cancelled and the wait ends.
@@ -343,6 +362,8 @@ def drain(client: Any, futures: list[Any], on_done: Callable[[Any, Any], None], 
         Seconds (s) the cluster may have no worker at all before the wait is given up.
     check_interval : float
         Seconds (s) between worker checks, and between releases of handed-over futures.
+    with_results : bool
+        False: the results are not fetched (``on_done`` gets None and fetches what it needs).
 
     Returns
     -------
@@ -386,14 +407,15 @@ def drain(client: Any, futures: list[Any], on_done: Callable[[Any, Any], None], 
                 give_up()
                 return
 
-    queue = as_completed(futures, loop=client.loop, with_results=True, raise_errors=False)
+    queue = as_completed(futures, loop=client.loop, with_results=with_results, raise_errors=False)
     watchdog = threading.Thread(target=watch, name="capturability-drain-watchdog", daemon=True)
     watchdog.start()
     handled: list[Any] = []
     last_release = time.monotonic()
     try:
         while not queue.is_empty():
-            for fut, result in queue.next_batch(block=True):
+            for item in queue.next_batch(block=True):
+                fut, result = item if with_results else (item, None)
                 if starved.is_set() and fut.status == "cancelled":
                     continue  # given up by the watchdog: not handed over (the chunks finished meanwhile are)
                 on_done(fut, result)
@@ -624,20 +646,31 @@ def run_study(spec: StudySpec | str | os.PathLike[str], out: str | os.PathLike[s
             keys = {f"study-{tag}-chunk-{i:06d}": i for i in todo}
             # one graph for all chunks (one message to the scheduler, the spec serialised once), not a submit each,
             # sent at once rather than in the client's next 10 ms batch window (send_promptly)
+            # the workers' results come as events on the streams that already carry each task's completion (in
+            # order: the event first), not fetched one by one (two round trips each, through the scheduler): this
+            # process's CPU per 10-chunk basin study 20-25 -> 14 ms, which the two workers on two CPUs shared
+            topic = f"capturability-study-{token}"
+            receipts: dict[int, dict[str, Any]] = {}
+            client.subscribe_topic(topic, lambda event: receipts.__setitem__(int(event[1]["index"]), event[1]))
             send_promptly(client)
             futures = client.map(_chunk_task, [spec] * len(todo), todo, key=list(keys), retries=retries, pure=False,
-                                 crash_marker=marker, out=str(store.path.resolve()), token=token, version=version)
+                                 crash_marker=marker, out=str(store.path.resolve()), token=token, version=version,
+                                 receipt_topic=topic)
 
             def on_done(fut: Any, result: Any) -> None:
                 i = keys[fut.key]
                 if fut.status == "finished":
-                    finish(i, result)
+                    got = receipts.pop(i, None)
+                    if got is None:  # no event: the worker sent the file itself, for this process to write
+                        got = fut.result()
+                        report.fetched += 1
+                    finish(i, got)
                 else:
                     exc = fut.exception()
                     report.failed[i] = f"{type(exc).__name__}: {exc}"
 
             try:
-                if not drain(client, futures, on_done, no_worker_timeout=no_worker_timeout):
+                if not drain(client, futures, on_done, no_worker_timeout=no_worker_timeout, with_results=False):
                     raise StudyFailedError(
                         f"the cluster ({where}) has had no workers for {no_worker_timeout:g} s; "
                         f"{len(report.computed)} chunks are written, run again to resume", report)
