@@ -18,7 +18,17 @@ an empty region has ``"geometry": null``. Foreign members: ``model``, ``state``,
 (the length unit, a string: ``"m"`` or ``"dimensionless"``), ``area_unit`` (``"m^2"`` or
 ``"dimensionless"``), ``capturable`` (bool), ``steps_to_capture`` (integer, or ``null`` when
 not capturable in finitely many steps: then ``capturable`` tells ∞-step capturable from not
-capturable), ``margins`` (``{"1": …, "inf": …}``).
+capturable), ``margins`` (``{"1": …, "inf": …}``), ``constrain`` (``"next"`` or ``"all"``).
+
+Stepping stones (Fig. 2c): ``--footholds FILE.geojson`` (a FeatureCollection, Feature or
+geometry of Polygons and MultiPolygons, in the length unit) intersects every region with the
+stones' union, so that the next step lands on one (``--constrain next``, the default).
+``--constrain all`` has every step land on a stone (``capture_regions(..., constrain="all")``):
+the regions are then the certified inner approximations, each Feature also has
+``outer_margin`` (the area of the certified outer one), the collection ``inf_depth`` (steps of
+the plans behind the ∞ level) and ``inf_bound`` (its truncation bound, length unit), and
+``capturable`` is true when the ∞ region holds a foothold even if no plan has n_max steps or
+fewer (``steps_to_capture`` is then ``null``). ``--n-max`` is at most 8 there.
 """
 
 from __future__ import annotations
@@ -48,6 +58,10 @@ from ._common import (
 STATE_LIMIT = 1e6
 #: Largest ``--state`` file (bytes).
 STATE_FILE_LIMIT = 1_000_000
+#: Largest ``--footholds`` file (bytes), number of polygons in it and nesting depth of its GeoJSON objects.
+FOOTHOLDS_FILE_LIMIT = 5_000_000
+FOOTHOLDS_MAX = 10_000
+FOOTHOLDS_DEPTH = 4
 
 LABELS = {"point_foot": "point foot", "finite_foot": "finite foot", "reaction_mass": "foot + reaction mass",
           "reaction_mass_point_foot": "reaction mass, point foot"}
@@ -112,6 +126,70 @@ def state_from_args(args: argparse.Namespace) -> State:
     return State(**kw)
 
 
+def _no_constant(name: str) -> Any:
+    """``json.loads``'s hook for NaN and ±Infinity, which JSON does not have and no coordinate may be."""
+    raise InvalidParameterError("footholds", f"--footholds: {name} is not a coordinate (NaN and Infinity are not JSON "
+                                             "numbers)")
+
+
+def footholds_from_file(name: str) -> list[Any]:
+    """The Polygons and MultiPolygons (shapely) of the GeoJSON file ``name`` (``--footholds``); typed errors naming
+    ``footholds`` and the place in the file. Null geometries are skipped; the library then checks the polygons
+    (finite, within 1e9 m, valid)."""
+    import shapely.errors
+    import shapely.geometry
+
+    path = Path(name)
+    try:
+        size = path.stat().st_size
+        if size > FOOTHOLDS_FILE_LIMIT:
+            raise InvalidParameterError("footholds", f"--footholds {name}: larger than {FOOTHOLDS_FILE_LIMIT} bytes")
+        data = json.loads(path.read_text(encoding="utf-8"), parse_constant=_no_constant)
+    except json.JSONDecodeError as exc:
+        raise InvalidParameterError("footholds", f"--footholds {name}: not valid JSON ({exc.msg}, line {exc.lineno})") from exc
+    except RecursionError as exc:
+        raise InvalidParameterError("footholds", f"--footholds {name}: JSON nested too deeply") from exc
+    except UnicodeDecodeError as exc:
+        raise InvalidParameterError("footholds", f"--footholds {name}: not UTF-8 text ({exc.reason})") from exc
+    except OSError as exc:
+        raise InvalidParameterError("footholds", f"--footholds {name}: cannot read it ({exc.strerror or exc})") from exc
+    geoms: list[Any] = []
+
+    def add(obj: Any, where: str, depth: int) -> None:
+        if depth > FOOTHOLDS_DEPTH:
+            raise InvalidParameterError("footholds", f"--footholds {name}: {where} is nested deeper than a "
+                                                     "FeatureCollection of Features of GeometryCollections")
+        kind = obj.get("type") if isinstance(obj, dict) else None
+        if not isinstance(kind, str):
+            raise InvalidParameterError("footholds", f"--footholds {name}: {where} is not a GeoJSON object (no \"type\")")
+        if kind in ("FeatureCollection", "GeometryCollection"):
+            key = "features" if kind == "FeatureCollection" else "geometries"
+            items = obj.get(key)
+            if not isinstance(items, list):
+                raise InvalidParameterError("footholds", f"--footholds {name}: {where} ({kind}) has no list \"{key}\"")
+            for i, item in enumerate(items):
+                add(item, f"{where}.{key}[{i}]", depth + 1)
+        elif kind == "Feature":
+            if obj.get("geometry") is not None:
+                add(obj["geometry"], f"{where}.geometry", depth + 1)
+        elif kind in ("Polygon", "MultiPolygon"):
+            if len(geoms) >= FOOTHOLDS_MAX:
+                raise InvalidParameterError("footholds", f"--footholds {name}: more than {FOOTHOLDS_MAX} polygons")
+            try:
+                geoms.append(shapely.geometry.shape(obj))
+            except (ValueError, TypeError, KeyError, IndexError, AttributeError, shapely.errors.ShapelyError) as exc:
+                raise InvalidParameterError("footholds", f"--footholds {name}: {where} is not a valid GeoJSON {kind} "
+                                                         f"({type(exc).__name__})") from exc
+        else:
+            raise InvalidParameterError("footholds", f"--footholds {name}: {where} is a {kind}; footholds are "
+                                                     "Polygons or MultiPolygons")
+
+    add(data, "the file", 0)
+    if not geoms:
+        raise InvalidParameterError("footholds", f"--footholds {name}: holds no Polygon or MultiPolygon")
+    return geoms
+
+
 def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p = sub.add_parser("regions", help="N-step capture regions of a state (GeoJSON), margins, optional PNG",
                        description="Compute the N-step capture regions (N = 1 ... n_max and infinity) of one state "
@@ -124,6 +202,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     p.add_argument("--n-max", type=int, default=4, help=f"largest finite N, 1..{N_MAX_LIMIT} (default: %(default)s)")
     p.add_argument("--chord-tol", type=float, default=None,
                    help="chord tolerance of the output polygons (m), 1e-6 to 1 times l_max (default: 1e-4 l_max)")
+    p.add_argument("--footholds", metavar="FILE.geojson",
+                   help="stepping stones: GeoJSON Polygons/MultiPolygons (length unit); the regions keep only the "
+                        "footholds on them")
+    p.add_argument("--constrain", choices=("next", "all"), default="next",
+                   help="with --footholds: the stones constrain the next step only (next, default) or every step "
+                        "(all: certified inner regions and outer margins, --n-max at most 8)")
     p.add_argument("--geojson", metavar="PATH.geojson", help="also write the GeoJSON FeatureCollection to PATH (.geojson or .json)")
     p.add_argument("--png", metavar="PATH.png", help="draw the regions (as Figures 6, 8, 11) into a PNG file")
     p.add_argument("--json", action="store_true", help="print the GeoJSON FeatureCollection (machine-readable)")
@@ -147,7 +231,7 @@ def feature_collection(regions: Any, length_unit: str = "m") -> dict[str, Any]:
         return geom
 
     area = "m^2" if length_unit == "m" else length_unit
-    feats = []
+    feats: list[dict[str, Any]] = []
     for n in regions.n_values:
         geom = regions[n]
         feats.append({"type": "Feature",
@@ -156,10 +240,20 @@ def feature_collection(regions: Any, length_unit: str = "m") -> dict[str, Any]:
                                      "label": "inf-step" if math.isinf(n) else f"{int(n)}-step",
                                      "margin": float(regions.margin(n))}})
     steps = regions.steps_to_capture
-    return {"type": "FeatureCollection", "features": feats, "model": regions.model.to_dict(),
-            "state": regions.state.to_dict(), "unit": length_unit, "area_unit": area,
-            "capturable": steps is not None, "steps_to_capture": None if steps is None else _count(steps),
-            "margins": {("inf" if math.isinf(k) else str(int(k))): float(regions.margin(k)) for k in regions.n_values}}
+    every = getattr(regions, "constrain", "next") == "all"
+    capturable = steps is not None or (every and not regions[math.inf].is_empty)
+    fc: dict[str, Any] = {
+        "type": "FeatureCollection", "features": feats, "model": regions.model.to_dict(),
+        "state": regions.state.to_dict(), "unit": length_unit, "area_unit": area,
+        "capturable": bool(capturable), "steps_to_capture": None if steps is None else _count(steps),
+        "margins": {("inf" if math.isinf(k) else str(int(k))): float(regions.margin(k)) for k in regions.n_values},
+        "constrain": "all" if every else "next"}
+    if every:
+        for f, n in zip(feats, regions.n_values, strict=True):
+            f["properties"]["outer_margin"] = float(regions.outer_margin(n))
+        fc["inf_depth"] = int(regions.inf_depth)
+        fc["inf_bound"] = float(regions.inf_bound)
+    return fc
 
 
 def run(args: argparse.Namespace) -> int:
@@ -171,8 +265,17 @@ def run(args: argparse.Namespace) -> int:
         if not math.isfinite(args.chord_tol) or args.chord_tol <= 0:
             raise InvalidParameterError("chord_tol", f"--chord-tol must be a finite number > 0 (got {args.chord_tol})")
         check_number("--chord-tol", args.chord_tol, 1e-6 * model.l_max, model.l_max, "(1e-6 to 1 times l_max)")
+    if args.constrain == "all":
+        if args.footholds is None:
+            raise InvalidParameterError("footholds", "--constrain all needs --footholds FILE.geojson (the stones every "
+                                                     "step must land on)")
+        from .._stone_regions import N_MAX_STONES
+
+        check_int("--n-max", args.n_max, 1, N_MAX_STONES)
+    footholds = None if args.footholds is None else footholds_from_file(args.footholds)
     state = state_from_args(args)
-    regions = model.capture_regions(state, n_max=args.n_max, chord_tol=args.chord_tol)
+    regions = model.capture_regions(state, n_max=args.n_max, chord_tol=args.chord_tol, footholds=footholds,
+                                    constrain=args.constrain)
     unit = length_unit(args)
     fc = feature_collection(regions, unit)
     if args.geojson:
@@ -186,6 +289,12 @@ def run(args: argparse.Namespace) -> int:
         from ..plotting import plot_regions
 
         fig, ax = plt.subplots(figsize=(10.0, 6.8), layout="constrained")
+        first = True
+        for g in footholds or ():  # the stones under the regions
+            for part in getattr(g, "geoms", [g]):
+                ax.fill(*part.exterior.xy, facecolor="#e3d5b8", edgecolor="#8c7a5b", linewidth=0.9, hatch="..",
+                        zorder=0, label="stepping stones" if first else None)
+                first = False
         plot_regions(regions, ax=ax, legend_loc="outside", unit="m" if unit == "m" else "z0")
         fig.savefig(args.png, dpi=120, format="png")
         plt.close(fig)
@@ -195,11 +304,21 @@ def run(args: argparse.Namespace) -> int:
     au = area_unit(args)
     n = fc["steps_to_capture"]
     what = "not capturable" if not fc["capturable"] else ("infinity (capturable, in no finite number)" if n is None else n)
-    print(f"N-step capture regions, {LABELS[model.name]} ({parameters_text(args)})")
+    every = fc["constrain"] == "all"
+    if every and fc["capturable"] and n is None:
+        what = f"more than {args.n_max} (at most {fc['inf_depth']}), every step on a stone"
+    stones = "" if footholds is None else (f"; {len(footholds)} foothold polygon(s), "
+                                           f"{'every step' if every else 'the next step'} on them")
+    print(f"N-step capture regions, {LABELS[model.name]} ({parameters_text(args)}){stones}")
     print(f"ICP = ({regions.icp[0]:.4f}, {regions.icp[1]:.4f}); steps to capture: {what}")
-    print(f"{'N':>5s}  {'margin (' + au + ')':>16s}")
+    if every:
+        print(f"{'N':>5s}  {'margin (' + au + ')':>16s}  {'outer margin':>16s}   (certified inner and outer regions)")
+    else:
+        print(f"{'N':>5s}  {'margin (' + au + ')':>16s}")
+    stone: Any = regions  # a StoneCaptureRegions with --constrain all
     for k in regions.n_values:
-        print(f"{'inf' if math.isinf(k) else int(k):>5}  {regions.margin(k):16.6f}")
+        outer = f"  {stone.outer_margin(k):16.6f}" if every else ""
+        print(f"{'inf' if math.isinf(k) else int(k):>5}  {regions.margin(k):16.6f}{outer}")
     for path, fmt in ((args.geojson, "GeoJSON"), (args.png, "PNG")):
         if path:
             print(f"wrote {fmt}: {path}")
