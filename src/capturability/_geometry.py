@@ -19,16 +19,13 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
 
 
-def _cyclic_start(ang: np.ndarray, zero: np.ndarray) -> np.ndarray:
-    """Index (B,) of the edge where the cyclically sorted edge angles ``ang (B, n)`` start: after the
-    largest drop. Not the least angle: a tie between the first and the last edge (the fan of a
-    half-plane, whose closing edge is parallel to its first) would then start the walk in the
-    middle of the run and shift the sum. A zero-length edge takes its predecessor's angle."""
-    return _cyclic(ang, zero)[0]
-
-
 def _cyclic(ang: np.ndarray, zero: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`_cyclic_start` and the angles with those of zero-length edges replaced by their predecessors'."""
+    """Index (B,) of the edge where the cyclically sorted edge angles ``ang (B, n)`` start, and the
+    angles with those of zero-length edges (``zero``) replaced by their predecessors'.
+
+    The start is after the largest drop. Not the least angle: a tie between the first and the last
+    edge (the fan of a half-plane, whose closing edge is parallel to its first) would then start the
+    walk in the middle of the run, out of the polygon's cyclic order."""
     ang = ang.copy()
     for _ in range(2):  # zero-length edges take the angle of the previous edge (cyclically)
         for i in range(ang.shape[-1]):
