@@ -11,7 +11,6 @@ from __future__ import annotations
 import json
 import math
 import sys
-import warnings
 from pathlib import Path
 from typing import Any
 
@@ -21,26 +20,14 @@ import shapely
 from shapely.geometry import Polygon, shape
 
 import capturability as cap
-from capturability import cli
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from test_cli_hardening import assert_one_line_error  # noqa: E402
+from test_cli_hardening import run as _run  # noqa: E402
 
 STATE = ["--com", "0", "0", "--com-velocity", "1.2", "0.1"]
 STONES = [[(0.25, -0.3), (0.55, -0.3), (0.55, 0.1), (0.25, 0.1)], [(0.7, -0.1), (1.0, -0.1), (1.0, 0.3), (0.7, 0.3)],
           [(0.35, 0.2), (0.6, 0.2), (0.6, 0.45), (0.35, 0.45)]]
-
-
-def _run(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        try:
-            code = cli.main(list(argv))
-        except SystemExit as exc:
-            code = int(exc.code or 0)
-    out, err = capsys.readouterr()
-    assert [str(w.message) for w in caught] == []
-    return code, out, err
 
 
 def _collection(stones: list[list[tuple[float, float]]]) -> dict[str, Any]:
