@@ -202,13 +202,12 @@ def _pseudo_angle(x: float, y: float) -> float:
     return 3.0 + x / (x - y)
 
 
-@njit(cache=True)
-def _edges(a: np.ndarray, ex: np.ndarray, ey: np.ndarray, ang: np.ndarray, tail: np.ndarray, off: int) -> tuple[int, int]:
-    """Non-zero edges of polygon ``a`` stored from ``off``: vector, pseudo-angle, tail vertex.
-
-    Returns their number and the position (relative to ``off``) where the cyclic sequence of
-    angles starts: after its largest drop, so that a tie between the first and the last edge (the
-    half-plane fan) or round-off cannot put an edge out of order."""
+@njit(cache=True, inline="always")
+def _collect(a: np.ndarray, ex: np.ndarray, ey: np.ndarray, key: np.ndarray, tail: np.ndarray, off: int,
+             half: bool) -> int:
+    """Non-zero edges of polygon ``a`` stored from ``off``: vector, key, tail vertex; returns their number. The key
+    is the pseudo-angle (:func:`_pseudo_angle`), or with ``half`` the half of the plane of the edge's direction
+    (0: angle in [0, pi), the pseudo-angles [0, 2); 1: [pi, 2 pi))."""
     n = a.shape[0]
     cnt = 0
     for i in range(n):
@@ -219,9 +218,23 @@ def _edges(a: np.ndarray, ex: np.ndarray, ey: np.ndarray, ang: np.ndarray, tail:
             continue
         ex[off + cnt] = dx
         ey[off + cnt] = dy
-        ang[off + cnt] = _pseudo_angle(dx, dy)
+        if half:
+            key[off + cnt] = 0.0 if dy > 0.0 or (dy == 0.0 and dx > 0.0) else 1.0
+        else:
+            key[off + cnt] = _pseudo_angle(dx, dy)
         tail[off + cnt] = i
         cnt += 1
+    return cnt
+
+
+@njit(cache=True)
+def _edges(a: np.ndarray, ex: np.ndarray, ey: np.ndarray, ang: np.ndarray, tail: np.ndarray, off: int) -> tuple[int, int]:
+    """Non-zero edges of polygon ``a`` stored from ``off`` (:func:`_collect`, by pseudo-angle).
+
+    Returns their number and the position (relative to ``off``) where the cyclic sequence of
+    angles starts: after its largest drop, so that a tie between the first and the last edge (the
+    half-plane fan) or round-off cannot put an edge out of order."""
+    cnt = _collect(a, ex, ey, ang, tail, off, False)
     start = 0
     drop = -1e300
     for t in range(cnt):
@@ -234,23 +247,10 @@ def _edges(a: np.ndarray, ex: np.ndarray, ey: np.ndarray, ang: np.ndarray, tail:
 
 @njit(cache=True)
 def _edges_half(a: np.ndarray, ex: np.ndarray, ey: np.ndarray, half: np.ndarray, tail: np.ndarray) -> tuple[int, int]:
-    """Non-zero edges of the convex polygon ``a`` (from 0): vector, half of the plane of its direction (0: angle
-    in [0, pi), the pseudo-angles [0, 2); 1: [pi, 2 pi)), tail vertex; returns their number and the position
-    where the cyclic sequence starts (the one edge of the upper half after one of the lower), or -1 when
-    that place is not unique (round-off in a degenerate polygon: :func:`_edges` then)."""
-    n = a.shape[0]
-    cnt = 0
-    for i in range(n):
-        j = i + 1 if i + 1 < n else 0
-        dx = a[j, 0] - a[i, 0]
-        dy = a[j, 1] - a[i, 1]
-        if dx == 0.0 and dy == 0.0:
-            continue
-        ex[cnt] = dx
-        ey[cnt] = dy
-        half[cnt] = 0.0 if dy > 0.0 or (dy == 0.0 and dx > 0.0) else 1.0
-        tail[cnt] = i
-        cnt += 1
+    """Non-zero edges of the convex polygon ``a`` (from 0, :func:`_collect` by half-plane); returns their number and
+    the position where the cyclic sequence starts (the one edge of the upper half after one of the lower), or -1
+    when that place is not unique (round-off in a degenerate polygon: :func:`_edges` then)."""
+    cnt = _collect(a, ex, ey, half, tail, 0, True)
     start = -1
     for t in range(cnt):
         if half[t] == 0.0 and half[t - 1 if t > 0 else cnt - 1] == 1.0:
