@@ -134,6 +134,7 @@ def test_text_output_and_png_show_the_stones(capsys: pytest.CaptureFixture[str],
     ('{"type": "Polygon", "coordinates": [[[0, 0], [NaN, 0], [1, 1], [0, 0]]]}', "NaN"),
     ('{"type": "Polygon", "coordinates": [[[0, 0], [1e12, 0], [1, 1], [0, 0]]]}', "COORD_MAX"),
     ('{"type": "Polygon", "coordinates": [[[0, 0], [Infinity, 0], [1, 1], [0, 0]]]}', "Infinity"),
+    ('{"type": "Polygon", "coordinates": [[[0, 0], [1e300, 0], [1, 1], [0, 0]]]}', "COORD_MAX"),
     ('{"type": "GeometryCollection", "geometries": [' * 6 + ']}' * 6, "nested deeper"),
 ])
 def test_bad_footholds_files_are_refused_in_one_line(capsys: pytest.CaptureFixture[str], tmp_path: Path, content: str,
@@ -161,5 +162,12 @@ def test_footholds_file_errors_and_limits(capsys: pytest.CaptureFixture[str], tm
     assert_one_line_error(code, out, err, "regions", "--footholds")
     code, out, err = _run(capsys, "regions", *STATE, "--footholds", str(stones_file), "--constrain", "all", "--n-max", "9")
     assert_one_line_error(code, out, err, "regions", "--n-max")
+    tiny = tmp_path / "tiny.geojson"  # a stone of 1e-300 m: a finite answer (zero margins) for the next step, refused
+    # for every step (the stones must have an area)
+    tiny.write_text('{"type": "Polygon", "coordinates": [[[0, 0], [1e-300, 0], [1e-300, 1e-300], [0, 1e-300], [0, 0]]]}')
+    code, out, err = _run(capsys, "regions", *STATE, "--footholds", str(tiny), "--json")
+    assert code == 0 and all(m == 0.0 for m in json.loads(out)["margins"].values()), err
+    code, out, err = _run(capsys, "regions", *STATE, "--footholds", str(tiny), "--constrain", "all")
+    assert_one_line_error(code, out, err, "regions", f"--footholds {tiny}: stones[0] is empty or has zero area")
     code, out, err = _run(capsys, "regions", *STATE, "--constrain", "every")
     assert code == 2 and "--constrain" in err and "Traceback" not in err

@@ -39,7 +39,7 @@ import math
 from pathlib import Path
 from typing import Any
 
-from ..errors import InvalidParameterError
+from ..errors import CapturabilityError, InvalidParameterError
 from ..state import Lunge, State
 from ._common import (
     N_MAX_LIMIT,
@@ -274,8 +274,13 @@ def run(args: argparse.Namespace) -> int:
         check_int("--n-max", args.n_max, 1, N_MAX_STONES)
     footholds = None if args.footholds is None else footholds_from_file(args.footholds)
     state = state_from_args(args)
-    regions = model.capture_regions(state, n_max=args.n_max, chord_tol=args.chord_tol, footholds=footholds,
-                                    constrain=args.constrain)
+    try:
+        regions = model.capture_regions(state, n_max=args.n_max, chord_tol=args.chord_tol, footholds=footholds,
+                                        constrain=args.constrain)
+    except CapturabilityError as exc:  # the library's checks of the polygons: name the flag and the file
+        if getattr(exc, "parameter", None) not in ("footholds", "stones"):
+            raise
+        raise InvalidParameterError("footholds", f"--footholds {args.footholds}: {exc}") from exc
     unit = length_unit(args)
     fc = feature_collection(regions, unit)
     if args.geojson:
